@@ -200,13 +200,20 @@ def test_record_then_play_reproduces_messages_and_timing(tmp_path: Path) -> None
     assert any(topic == "/robot_description" for topic, *_ in got), "latched message not received"
     bag_t = np.array([t for t, _d in js], dtype=np.int64)
     recv_t = np.array([rt for rt, _st, _d in rx], dtype=np.int64)
+    src_t = np.array([st for _rt, st, _d in rx], dtype=np.int64)
     err = ((recv_t - recv_t[0]) - (bag_t - bag_t[0])) * 1e-6  # ms
     err -= np.median(err)
+    src_err = ((src_t - src_t[0]) - (bag_t - bag_t[0])) * 1e-6  # ms, publish time at the player
+    src_err -= np.median(src_err)
     stats = {
         "median_abs_ms": float(np.median(np.abs(err))),
         "p95_ms": float(np.percentile(np.abs(err), 95)),
         "p99_ms": float(np.percentile(np.abs(err), 99)),
         "max_ms": float(np.abs(err).max()),
+        "publish_p99_ms": float(np.percentile(np.abs(src_err), 99)),
+        "publish_max_ms": float(np.abs(src_err).max()),
+        "worst_index": int(np.abs(err).argmax()),
+        "worst_publish_index": int(np.abs(src_err).argmax()),
     }
     (tmp_path / "timing.json").write_text(json.dumps(stats))
     print("replay timing error vs bag:", stats)
