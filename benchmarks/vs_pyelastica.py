@@ -21,13 +21,19 @@ Cases, in the same run:
 
 Reported: tip difference in % of L (final, RMS and max over the run), CPU (process) time of each
 simulator after a warm-up run that compiles both, and their ratio. PCC side: the trapezoid of
-``soft_model.core.integrate.simulate`` (f_s = 200 Hz, N_s = 8, magnus4). PyElastica side:
-``PositionVerlet`` with 40 elements, dt = 0.5 dx / sqrt(E / rho) (0.9 was still stable; the
-speed-up scales with this choice).
+``soft_model.core.integrate.simulate`` on the compiled path (the benchmark effects return the fast
+path's generic ``compiled_linear`` / ``compiled_tip_wrench`` forms), with the coarsest settings
+of ``PCC_SETTINGS`` (magnus4; end moment N_s = 2, f_s = 25 Hz; gravity release N_s = 1,
+f_s = 100 Hz) and their own discretization error against the PCC at N_s = 64, f_s = 2 kHz
+reported next to it; CPU time = median of 5 runs (each ~1 ms). PyElastica side:
+``PositionVerlet`` with 40 elements at its largest stable step, dt = 0.99 dx / sqrt(E / rho)
+(dt = dx / c diverged in both cases; ``--dt-scan``), one run. The end-moment load profile is the
+same table on both sides.
 
 PyElastica is a benchmark-only dependency (``requirements-bench.txt``).
 
-Usage: ``python benchmarks/vs_pyelastica.py [--json benchmarks/results/vs_pyelastica.json]``
+Usage: ``python benchmarks/vs_pyelastica.py [--json benchmarks/results/vs_pyelastica.json]``;
+``--scan`` prints the PCC settings scan, ``--dt-scan`` PyElastica's step scan (no files written).
 """
 
 from __future__ import annotations
@@ -51,7 +57,14 @@ sys.path.insert(0, str(ROOT / "src" / "soft_model"))
 from soft_model.core.description import LinkDescription, RobotDescription  # noqa: E402
 from soft_model.core.dynamics import Body, SpatialSettings, Workspace, mass_matrix  # noqa: E402
 from soft_model.core.effects import REGISTRY  # noqa: E402
-from soft_model.core.effects.base import EffectBase, EvalContext, check_keys  # noqa: E402
+from soft_model.core.effects.base import (  # noqa: E402
+    EffectBase,
+    EvalContext,
+    check_keys,
+    compiled_linear,
+    compiled_tip_wrench,
+    tip_wrench_force,
+)
 from soft_model.core.integrate import TimeSettings, simulate  # noqa: E402
 from soft_model.core.kinematics import backbone, pose, tip_position  # noqa: E402
 from soft_model.core.model import build_model  # noqa: E402
@@ -62,17 +75,28 @@ R = 0.013
 K_B = 0.009  # N m / rad, trunk_baseline.yaml
 GAMMA = 20.0  # 1/s, mass-proportional damping rate of both models (PyElastica is unstable below ~10)
 T_RAMP = 0.5
-F_S = 200.0  # Hz, trapezoid rate of the PCC side
-DT_FACTOR = 0.5  # PyElastica dt = DT_FACTOR dx / sqrt(E / rho) (0.9 was still stable)
+# PCC settings per case (scheme, N_s, f_s [Hz]): the coarsest of the scan (``--scan``: magnus4/rk2,
+# N_s 1..8, f_s 20..200 Hz) whose own discretization error, against the PCC at N_s = 64 and
+# f_s = 2 kHz, stays within about 0.1 % of L rms / 0.25 % max (end moment) and 0.3 % rms / 1 % max
+# (gravity release, a fast swing); both are well below the PCC-PyElastica difference.
+PCC_SETTINGS = {"end_moment": ("magnus4", 2, 25.0), "gravity_release": ("magnus4", 1, 100.0)}
+PCC_FINE = ("magnus4", 64, 2000.0)
+PCC_REPEAT = 5  # PCC runs take ~1 ms: its CPU time is the median of this many runs
+# PyElastica dt = DT_FACTOR dx / sqrt(E / rho): its largest stable step (dt = dx / c, the CFL
+# limit of the axial wave, blew up in both cases; 0.99 ran stable and within 0.16 % of L of 0.5)
+DT_FACTOR = 0.99
+
+
+# the load profile of the end moment, shared by both simulators: the half cosine 0 -> 1 over
+# [0, T_RAMP] sampled every 1 ms and interpolated linearly (a table, so that the PCC effect runs
+# compiled, fast.TIP_WRENCH; it differs from the cosine by < 3e-6)
+RAMP_T = np.linspace(0.0, T_RAMP, 501)
+RAMP_S = 0.5 - 0.5 * np.cos(np.pi * RAMP_T / T_RAMP)
 
 
 def ramp(t: float) -> float:
-    """Smooth 0 -> 1 over [0, T_RAMP] (half cosine)."""
-    if t >= T_RAMP:
-        return 1.0
-    if t <= 0.0:
-        return 0.0
-    return 0.5 - 0.5 * math.cos(math.pi * t / T_RAMP)
+    """Smooth 0 -> 1 over [0, T_RAMP] (the half-cosine table RAMP_T, RAMP_S), 1 after."""
+    return float(np.interp(t, RAMP_T, RAMP_S))
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,11 +123,15 @@ class EndMoment(EffectBase):
         return {"moment": [float(v) for v in self.moment]}
 
     def force(self, ctx: EvalContext) -> np.ndarray:
-        m_body = ctx.ws.g_tip[:3, :3].T @ (self.moment * ramp(ctx.t))
-        return ctx.ws.J_tip[:3].T @ m_body
+        # = J_tip[:3]^T R_tip^T (moment ramp(t))
+        return tip_wrench_force(ctx, self.moment, np.zeros(3), RAMP_T, RAMP_S)
 
     def force_jacobians(self, ctx: EvalContext) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros((self.nq, self.nq)), np.zeros((self.nq, self.nq))
+
+    def compiled_params(self) -> tuple[int, np.ndarray]:
+        """The same force in the fast path's generic tip-wrench form (runs compiled)."""
+        return compiled_tip_wrench(self.moment, np.zeros(3), RAMP_T, RAMP_S)
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,6 +173,10 @@ class RodElasticity(EffectBase):
     def force_jacobians(self, ctx: EvalContext) -> tuple[np.ndarray, np.ndarray]:
         return self._K(), np.zeros((3, 3))
 
+    def compiled_params(self) -> tuple[int, np.ndarray]:
+        """The same force as a constant-coefficient linear term of the fast path (runs compiled)."""
+        return compiled_linear(self._K())
+
 
 REGISTRY.setdefault("end_moment", EndMoment)
 REGISTRY.setdefault("rod_elasticity", RodElasticity)
@@ -168,14 +200,16 @@ def material() -> dict[str, float]:
 # ------------------------------------------------------------------------------------------ PCC
 
 
-def pcc_model(gravity: float, moment: float, elasticity: str = "rod_elasticity"):
+def pcc_model(
+    gravity: float, moment: float, elasticity: str = "rod_elasticity", scheme: str = "magnus4", n_s: int = 8
+):
     mat = material()
     desc = RobotDescription(
         name="link1",
         gravity=(0.0, 0.0, gravity),
         links=(LinkDescription(length=L, mass=MASS, radius=R),),
     )
-    body = Body.from_description(desc, SpatialSettings(8, "magnus4"))
+    body = Body.from_description(desc, SpatialSettings(n_s, scheme))
     M0 = mass_matrix(body, Workspace(body), np.zeros(3))
     effects: dict[str, Any] = {
         "rod_elasticity": {"k_e": mat["k_e"], "k_b": mat["k_b"]},
@@ -188,7 +222,7 @@ def pcc_model(gravity: float, moment: float, elasticity: str = "rod_elasticity")
         effects["gravity"] = {}
     if moment:
         effects["end_moment"] = {"moment": [0.0, moment, 0.0]}
-    return build_model(desc, effects, SpatialSettings(8, "magnus4"))
+    return build_model(desc, effects, SpatialSettings(n_s, scheme))
 
 
 def run_pcc(
@@ -198,16 +232,22 @@ def run_pcc(
     T: float,
     t_out: np.ndarray,
     elasticity: str = "rod_elasticity",
-) -> tuple[np.ndarray, float]:
-    model = pcc_model(gravity, moment, elasticity)
+    settings: tuple[str, int, float] = ("magnus4", 8, 200.0),
+    repeat: int = 1,
+) -> tuple[np.ndarray, float, dict]:
+    """PCC tip positions at t_out, median CPU time of ``repeat`` runs of ``simulate``, its info."""
+    scheme, n_s, f_s = settings
+    model = pcc_model(gravity, moment, elasticity, scheme, n_s)
     t_u = np.array([0.0, T])
     U = np.zeros((2, model.n_bellows))
     x0 = model.initial_state(np.array([0.0, kx0, 0.0]), None, U[0])
-    t0 = time.process_time()
-    res = simulate(model, t_u, U, x0, t_out, TimeSettings(f_s=F_S))
-    wall = time.process_time() - t0
+    cpu = []
+    for _ in range(max(1, repeat)):
+        t0 = time.process_time()
+        res = simulate(model, t_u, U, x0, t_out, TimeSettings(f_s=f_s))
+        cpu.append(time.process_time() - t0)
     tips = np.array([tip_position(model.body, q) for q in res.q])
-    return tips, wall
+    return tips, float(np.median(cpu)), res.info
 
 
 # ----------------------------------------------------------------------------------- PyElastica
@@ -298,10 +338,14 @@ def run_elastica(
 
 def compare(case: str, gravity: float, moment: float, kx0: float, T: float) -> dict[str, Any]:
     t_out = np.linspace(0.0, T, int(round(T * 200)) + 1)
-    tip_p, wall_p = run_pcc(gravity, moment, kx0, T, t_out)
-    tip_c, _ = run_pcc(gravity, moment, kx0, T, t_out, "linear_elasticity")
+    settings = PCC_SETTINGS[case]
+    tip_p, wall_p, info_p = run_pcc(gravity, moment, kx0, T, t_out, settings=settings, repeat=PCC_REPEAT)
+    tip_f, _, _ = run_pcc(gravity, moment, kx0, T, t_out, settings=PCC_FINE)
+    tip_c, _, _ = run_pcc(gravity, moment, kx0, T, t_out, "linear_elasticity", settings=settings)
     tip_e, wall_e, dt_e = run_elastica(gravity, moment, kx0, T, t_out)
     d = np.linalg.norm(tip_p - tip_e, axis=1) / L * 100.0
+    ds = np.linalg.norm(tip_p - tip_f, axis=1) / L * 100.0
+    df = np.linalg.norm(tip_f - tip_e, axis=1) / L * 100.0
     dc = np.linalg.norm(tip_c - tip_e, axis=1) / L * 100.0
     late = t_out >= T - 0.5
     out = {
@@ -317,7 +361,22 @@ def compare(case: str, gravity: float, moment: float, kx0: float, T: float) -> d
             "tip_diff_max_percent_L": float(dc.max()),
             "pcc_tip_final_mm": (tip_c[-1] * 1e3).tolist(),
         },
+        "pcc_settings": {"scheme": settings[0], "Ns": settings[1], "fs_hz": settings[2]},
+        "pcc_path": info_p.get("path"),
+        "pcc_newton_iterations": info_p.get("newton_iterations"),
+        "pcc_self_error_vs_fine": {
+            "fine": {"scheme": PCC_FINE[0], "Ns": PCC_FINE[1], "fs_hz": PCC_FINE[2]},
+            "final_percent_L": float(ds[-1]),
+            "rms_percent_L": float(np.sqrt(np.mean(ds**2))),
+            "max_percent_L": float(ds.max()),
+        },
+        "pcc_fine_vs_pyelastica": {
+            "final_percent_L": float(df[-1]),
+            "rms_percent_L": float(np.sqrt(np.mean(df**2))),
+            "max_percent_L": float(df.max()),
+        },
         "pcc_cpu_s": wall_p,
+        "pcc_cpu_repeats": PCC_REPEAT,
         "pyelastica_cpu_s": wall_e,
         "speedup": wall_e / wall_p,
         "pyelastica_dt_s": dt_e,
@@ -329,27 +388,68 @@ def compare(case: str, gravity: float, moment: float, kx0: float, T: float) -> d
     }
     print(
         f"{case:16s}: tip diff final {d[-1]:.3f} % of L, rms {out['tip_diff_rms_percent_L']:.3f} %, "
-        f"max {d.max():.3f} %; CPU PCC {wall_p:.3f} s, PyElastica {wall_e:.2f} s -> {out['speedup']:.0f}x"
+        f"max {d.max():.3f} %; CPU PCC {wall_p * 1e3:.2f} ms ({settings[0]}, N_s {settings[1]}, "
+        f"{settings[2]:g} Hz, {info_p.get('path')} path; self error rms {np.sqrt(np.mean(ds**2)):.3f} %, "
+        f"max {ds.max():.3f} %), PyElastica {wall_e:.3f} s (dt {dt_e:.3g} s) -> {out['speedup']:.0f}x"
         f" | contract linear_elasticity: final {dc[-1]:.3f} %, rms {np.sqrt(np.mean(dc**2)):.3f} %",
         flush=True,
     )
     return out
 
 
+CASES = {"end_moment": (0.0, K_B * 1.0, 0.0, 3.0), "gravity_release": (9.81, 0.0, 0.8 / L, 1.5)}
+
+
+def scan(pcc: bool, dt: bool) -> int:
+    """Print the PCC settings scan (self error vs PCC_FINE, CPU) and/or PyElastica's dt scan."""
+    for case, (g, m, kx0, T) in CASES.items():
+        t_out = np.linspace(0.0, T, int(round(T * 200)) + 1)
+        if pcc:
+            fine, _, _ = run_pcc(g, m, kx0, T, t_out, settings=PCC_FINE)
+            for scheme in ("magnus4", "rk2"):
+                for n_s in (1, 2, 4, 8):
+                    for f_s in (20.0, 25.0, 50.0, 100.0, 200.0):
+                        tip, cpu, info = run_pcc(g, m, kx0, T, t_out, settings=(scheme, n_s, f_s), repeat=3)
+                        d = np.linalg.norm(tip - fine, axis=1) / L * 100.0
+                        print(
+                            f"{case} PCC {scheme} N_s {n_s} f_s {f_s:g} Hz: self error final {d[-1]:.4f} "
+                            f"rms {np.sqrt(np.mean(d**2)):.3f} max {d.max():.3f} % of L, "
+                            f"CPU {cpu * 1e3:.2f} ms "
+                            f"({info['path']})",
+                            flush=True,
+                        )
+        if dt:
+            ref = None
+            for f in (0.5, 0.9, 0.95, 0.99, 1.0):
+                with np.errstate(all="ignore"):
+                    tip, cpu, dt_e = run_elastica(g, m, kx0, T, t_out, dt_factor=f)
+                ref = tip if ref is None else ref
+                dd = np.linalg.norm(tip - ref, axis=1).max() / L * 100.0
+                verdict = "stable" if np.all(np.isfinite(tip)) and dd < 5.0 else "UNSTABLE"
+                print(
+                    f"{case} PyElastica dt factor {f}: dt {dt_e:.3g} s, CPU {cpu:.3f} s, {verdict} "
+                    f"(max tip difference to factor 0.5: {dd:.3g} % of L)",
+                    flush=True,
+                )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "vs_pyelastica.json")
+    ap.add_argument("--scan", action="store_true", help="only scan the PCC settings (self error, CPU)")
+    ap.add_argument("--dt-scan", action="store_true", help="only scan PyElastica's dt factor (stability)")
     args = ap.parse_args(argv)
     mat = material()
     load0 = [round(x, 2) for x in os.getloadavg()]
     # warm-up (numba compilation of both codes)
-    run_pcc(0.0, K_B * 1.0, 0.0, 0.05, np.linspace(0, 0.05, 3))
-    run_pcc(9.81, 0.0, 0.5 / L, 0.05, np.linspace(0, 0.05, 3))
+    for scheme in ("magnus4", "rk2") if args.scan else ("magnus4",):
+        run_pcc(0.0, K_B * 1.0, 0.0, 0.05, np.linspace(0, 0.05, 3), settings=(scheme, 2, 100.0))
+        run_pcc(9.81, 0.0, 0.5 / L, 0.05, np.linspace(0, 0.05, 3), settings=(scheme, 2, 100.0))
     run_elastica(9.81, K_B * 1.0, 0.5, 0.002, np.array([0.0, 0.002]))
-    cases = [
-        compare("end_moment", 0.0, K_B * 1.0, 0.0, 3.0),
-        compare("gravity_release", 9.81, 0.0, 0.8 / L, 1.5),
-    ]
+    if args.scan or args.dt_scan:
+        return scan(args.scan, args.dt_scan)
+    cases = [compare(case, *CASES[case]) for case in CASES]
     em = cases[0]
     # exact Cosserat answer to the end moment (inextensible, unsheared circle of angle M L / (E I) = 1 rad)
     circle = np.array([L * (1.0 - math.cos(1.0)), 0.0, L * math.sin(1.0)])
@@ -397,17 +497,38 @@ def main(argv: list[str] | None = None) -> int:
         f"k_b = {mat['k_b']} N m/rad, k_e = E A L = {mat['k_e']:.4g} J, damping rate {GAMMA} 1/s. "
         f"Load average {load0}.",
         "",
-        "| case | tip diff final [% L] | rms [% L] | max [% L] | PCC CPU [s] | PyElastica CPU [s] "
-        "| speed-up |",
-        "|---|---|---|---|---|---|---|",
+        "| case | tip diff final [% L] | rms [% L] | max [% L] | PCC settings | PCC CPU [ms] "
+        "| PyElastica CPU [s] (dt) | speed-up |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for c in cases:
+        ps = c["pcc_settings"]
         lines.append(
             f"| {c['case']} | {c['tip_diff_final_percent_L']:.3f} | {c['tip_diff_rms_percent_L']:.3f} "
-            f"| {c['tip_diff_max_percent_L']:.3f} | {c['pcc_cpu_s']:.3f} | {c['pyelastica_cpu_s']:.2f} "
+            f"| {c['tip_diff_max_percent_L']:.3f} | {ps['scheme']}, N_s {ps['Ns']}, {ps['fs_hz']:g} Hz "
+            f"| {c['pcc_cpu_s'] * 1e3:.2f} | {c['pyelastica_cpu_s']:.3f} ({c['pyelastica_dt_s']:.3g} s) "
             f"| {c['speedup']:.0f}x |"
         )
     lines += [
+        "",
+        "PCC settings: the coarsest of `--scan` whose own error stays small; PCC own discretization "
+        "error against N_s = 64, f_s = 2 kHz, and the fine PCC against PyElastica:",
+        "",
+        "| case | PCC self error final / rms / max [% L] | fine PCC vs PyElastica final / rms / max [% L] |",
+        "|---|---|---|",
+    ]
+    for c in cases:
+        se, fe = c["pcc_self_error_vs_fine"], c["pcc_fine_vs_pyelastica"]
+        lines.append(
+            f"| {c['case']} | {se['final_percent_L']:.4f} / {se['rms_percent_L']:.3f} / {se['max_percent_L']:.3f} "
+            f"| {fe['final_percent_L']:.3f} / {fe['rms_percent_L']:.3f} / {fe['max_percent_L']:.3f} |"
+        )
+    lines += [
+        "",
+        f"PyElastica: 40 elements, PositionVerlet at its largest stable step dt = {DT_FACTOR} dx / "
+        "sqrt(E / rho) (dt = dx / c diverged in both cases, `--dt-scan`), one run each. PCC: the "
+        "compiled path (the benchmark's `rod_elasticity` and `end_moment` return the fast path's "
+        f"generic linear and tip-wrench forms), CPU time the median of {PCC_REPEAT} runs.",
         "",
         f"End moment, static tip vs the exact circle {np.round(em['exact_circle_tip_mm'], 2).tolist()} mm: "
         f"PCC {em['pcc_vs_exact_circle_percent_L']:.2f} % of L with the rod's energy, "
@@ -422,7 +543,7 @@ def main(argv: list[str] | None = None) -> int:
             for c in cases
         )
         + ".",
-        "Times are process CPU times after a warm-up run of both codes.",
+        "Times are process CPU times (time.process_time) after a warm-up run that compiles both codes.",
     ]
     lines += ["", "Goals (issue 2, section 8):", ""] + [f"- {k}: {v}" for k, v in goals.items()] + [""]
     args.json.with_suffix(".md").write_text("\n".join(lines))

@@ -20,6 +20,8 @@ pbac:
     u_min: -60000.0                # [Pa] gauge
     u_max: 100000.0                # [Pa] gauge (the plant and the regulators clamp at 100 kPa)
     compensation: desired          # state (seed eq. 3.54) | desired (model terms along the reference)
+    composite_gain: 0.0            # [J/(Pa^2 s^2)] concurrent-learning term (0: seed's gradient law; Example 3.7 sim: 1e-6)
+    composite_size: 40             # history-stack slots
     freeze_when_saturated: true    # anti-windup
     state_timeout: 0.1             # [s] -> zero pressure, latched fault
     velocity_cutoff_hz: 20.0       # when /joint_states has no velocity

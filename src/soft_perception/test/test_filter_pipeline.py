@@ -125,3 +125,33 @@ def test_core_does_not_import_rclpy() -> None:
         [sys.executable, "-c", code], env={"PYTHONPATH": env_path}, capture_output=True, text=True
     )
     assert out.returncode == 0, out.stderr
+
+
+def test_late_camera_frame_is_carried_forward_not_fused_as_current() -> None:
+    """A frame processed after newer IMU steps (camera latency in the ROS graph) is moved to the filter's
+    time with the estimated rate; the estimate's time never goes back."""
+    rate = np.array([0.0, 20.0, -10.0])  # [1/s, 1/(m s)]: bending fast, as on the eq. 3.61 circle
+    q_of = lambda t: np.array([0.02, 5.0, 2.0]) + rate * t  # noqa: E731
+
+    def run(late: float) -> tuple[float, float]:
+        f = ComplementaryFilter(CHAIN, FilterConfig(time_constant=(0.1, 0.02)))
+        worst, last_t = 0.0, -1.0
+        for k in range(1, 200):
+            t = 0.005 * k
+            if k % 7 == 0:  # a frame taken `late` s ago, with the IMU axis of that time (as the pipeline)
+                tf = t - late
+                qf = q_of(tf)
+                out = f.step(tf, marker=marker_position(CHAIN, qf, 0.012), tip_z=tip_pose(CHAIN, qf)[:3, 2])
+            else:
+                out = f.step(t, tip_z=tip_pose(CHAIN, q_of(t))[:3, 2])
+            assert out.t >= last_t
+            last_t = out.t
+            if t > 0.3:
+                worst = max(worst, float(np.abs(out.q - q_of(out.t))[1:].max()))
+        return worst, last_t
+
+    on_time, _ = run(0.0)
+    late, t_last = run(0.06)
+    assert t_last == pytest.approx(0.995)
+    # without the carry-forward a 60 ms late frame lags 20 1/(m s) x 0.06 s = 1.2 1/m
+    assert late < 0.5 and late < on_time + 0.4, (on_time, late)

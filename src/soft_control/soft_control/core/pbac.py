@@ -15,7 +15,24 @@ With exact parameters and no saturation the closed loop is
 ``V + 1/2 theta_err^T K_pi^-1 theta_err`` is non-increasing. The estimate of the disturbance
 delta is zero (unmodelled effects such as creep act as disturbances).
 
-Anti-windup: while any pressure is clipped, the adaptation is frozen. Projection: after each
+Composite / concurrent-learning adaptation (optional, :class:`CompositeSettings`; off by default):
+the update becomes
+
+    dtheta = -K_pi (Y^T e_r + k_c sum_j Y_j^T W (Y_j theta - tau_j))
+
+over a small history stack of (Y_j, tau_j) pairs: Y_j the regressor of the equation of motion
+``M qdd + C qd + f_g + f_e = G u`` at a past sample (qd_r = qd, qdd_r = qdd from the measured
+velocities, midpoint rule over one control period) and tau_j = G u_j - h0_j the applied
+generalized force minus the known terms; ``W = (G^+)^T G^+`` measures residuals in Pa. See
+:class:`HistoryStack`. With exact data ``tau_j = Y_j theta_true`` the extra term adds
+``-k_c theta_err^T R theta_err <= 0`` (``R = sum_j Y_j^T W Y_j``) to ``dV/dt``, so the Lyapunov
+argument is kept, and once R has full rank the estimates converge without persistent excitation
+of the current signal (Slotine and Li 1989, composite adaptation; Chowdhary and Johnson 2010,
+concurrent learning). The stack term is integrated implicitly (``(I + dt k_c K_pi R)`` solve), so
+a large k_c does not destabilise the sampled update.
+
+Anti-windup: while any pressure is clipped, the adaptation is frozen (the stack term, whose torque
+is the applied one, keeps running). Projection: after each
 update theta is projected (in the K_pi^-1 metric, which keeps the Lyapunov argument) onto the
 box of physical bounds and the half-spaces ``A theta <= b`` of the model (e.g. k_e(0) > 0).
 
@@ -188,6 +205,127 @@ def project(theta: np.ndarray, lo: np.ndarray, hi: np.ndarray, A: np.ndarray, b:
     return th
 
 
+@dataclass(frozen=True)
+class CompositeSettings:
+    """Composite / concurrent-learning adaptation (see module docstring and :class:`HistoryStack`).
+
+    Attributes:
+        gain: k_c [J / (Pa^2 s^2)] (0: off, the seed's gradient law).
+        size: slots of the history stack.
+        record_every: a new point is offered every n-th control period (one extra model sweep).
+        min_novelty: a point is offered only if its scaled regressor differs from the last recorded
+            one by this relative amount (Frobenius norm).
+        max_accel_jump: reject a point when the acceleration changes between the two last control
+            periods by more than this fraction of the pressure-equivalent force it implies relative
+            to the point's torque (finite-difference accelerations are only accurate on smooth motion).
+            Measured as ``|G^+ M (a_k - a_{k-1})| / (|G^+ (tau - h0)| + p_floor)``.
+        p_floor: pressure floor [Pa] of that ratio.
+    """
+
+    gain: float = 0.0
+    size: int = 40
+    record_every: int = 5
+    min_novelty: float = 0.02
+    max_accel_jump: float = 0.02
+    p_floor: float = 100.0
+
+    def checked(self) -> CompositeSettings:
+        """Validated copy."""
+        if not (np.isfinite(self.gain) and self.gain >= 0.0):
+            raise ValueError(f"composite gain: got {self.gain}, expected a finite number >= 0")
+        if self.size < 1 or self.record_every < 1:
+            raise ValueError(f"composite stack: got size={self.size}, record_every={self.record_every}, "
+                             "expected >= 1")
+        if self.min_novelty < 0.0 or self.max_accel_jump <= 0.0 or self.p_floor < 0.0:
+            raise ValueError("composite: min_novelty >= 0, max_accel_jump > 0, p_floor >= 0 expected")
+        return self
+
+
+class HistoryStack:
+    """History stack of concurrent learning with singular-value-maximising recording.
+
+    Each point is ``(Z_j, z_j) = (Wh Y_j, Wh tau_j)`` with ``Wh = G^+`` (residuals in Pa). The stack
+    keeps ``R = sum Z_j^T Z_j`` and ``r = sum Z_j^T z_j``, so its term ``R theta - r`` costs one
+    (p, p) product. Recording (Chowdhary and Johnson 2011): while the stack has free slots a point is
+    appended; once it is full, the new point replaces the slot that maximises the minimum
+    eigenvalue of ``S R S`` (S = diag(scale), parameters relative to their initial estimates),
+    if that increases it. :meth:`information` is ``sigma_min`` of the scaled stack matrix.
+
+    Args:
+        p: number of parameters. scale: (p,) parameter scale (e.g. |theta0|). size: slots.
+    """
+
+    def __init__(self, p: int, scale: np.ndarray, size: int) -> None:
+        self.p, self.size = p, int(size)
+        s = np.abs(np.asarray(scale, dtype=float))
+        self.scale = np.where(s > 0.0, s, 1.0)
+        self.clear()
+
+    def clear(self) -> None:
+        """Empty the stack."""
+        self.Z: list[np.ndarray] = []
+        self.z: list[np.ndarray] = []
+        self.times: list[float] = []
+        self.R = np.zeros((self.p, self.p))
+        self.r = np.zeros(self.p)
+        self._last: np.ndarray | None = None
+        self.replacements = 0
+
+    def __len__(self) -> int:
+        return len(self.Z)
+
+    def _scaled_R(self) -> np.ndarray:
+        return self.R * np.outer(self.scale, self.scale)
+
+    def information(self) -> float:
+        """sigma_min of the scaled stack matrix ``[Z_1 S; ...; Z_n S]`` (0 when rank deficient)."""
+        if not self.Z:
+            return 0.0
+        lam = float(np.linalg.eigvalsh(self._scaled_R())[0])
+        return float(np.sqrt(max(lam, 0.0)))
+
+    def novelty(self, Z: np.ndarray) -> float:
+        """Relative Frobenius distance of the scaled Z from the last recorded point (inf if none)."""
+        Zs = Z * self.scale
+        if self._last is None:
+            return float("inf")
+        return float(np.linalg.norm(Zs - self._last) / max(np.linalg.norm(Zs), 1e-300))
+
+    def offer(self, Z: np.ndarray, z: np.ndarray, t: float = 0.0) -> bool:
+        """Record the point (Z (m, p), z (m,)) if there is room or it raises the information."""
+        Z = np.asarray(Z, dtype=float)
+        z = np.asarray(z, dtype=float)
+        if len(self.Z) < self.size:
+            self.Z.append(Z.copy())
+            self.z.append(z.copy())
+            self.times.append(float(t))
+            self.R += Z.T @ Z
+            self.r += Z.T @ z
+            self._last = Z * self.scale
+            return True
+        Zs = Z * self.scale
+        new = Zs.T @ Zs
+        Rs = self._scaled_R()
+        old = np.array([(Zi * self.scale).T @ (Zi * self.scale) for Zi in self.Z])
+        cand = Rs[None] - old + new[None]
+        lam = np.linalg.eigvalsh(cand)[:, 0]
+        i = int(np.argmax(lam))
+        if lam[i] <= float(np.linalg.eigvalsh(Rs)[0]):
+            return False
+        Zi, zi = self.Z[i], self.z[i]
+        self.R += Z.T @ Z - Zi.T @ Zi
+        self.r += Z.T @ z - Zi.T @ zi
+        self.Z[i], self.z[i], self.times[i] = Z.copy(), z.copy(), float(t)
+        self.R = 0.5 * (self.R + self.R.T)
+        self._last = Zs
+        self.replacements += 1
+        return True
+
+    def rate(self, theta: np.ndarray) -> np.ndarray:
+        """``R theta - r`` (p,): the gradient of 1/2 sum |Z_j theta - z_j|^2."""
+        return self.R @ theta - self.r
+
+
 class PBAC:
     """Slotine-Li passivity-based adaptive controller (eq. 3.54-3.55) with saturation and projection.
 
@@ -202,6 +340,7 @@ class PBAC:
             q, qd) or ``"desired"`` (at q_d, qd_d: the desired-compensation variant of Sadegh and
             Horowitz, robust to measurement noise and delay; needs K_p above the local stiffness
             variation). Default ``"state"``.
+        composite: composite / concurrent-learning adaptation (None or gain 0: the seed's gradient law).
     """
 
     name = "pbac"
@@ -215,6 +354,7 @@ class PBAC:
         bounds: tuple[np.ndarray, np.ndarray] | None = None,
         freeze_when_saturated: bool = True,
         compensation: str = "state",
+        composite: CompositeSettings | None = None,
     ) -> None:
         if compensation not in ("state", "desired"):
             raise ValueError(f"compensation: got {compensation!r}, expected 'state' or 'desired'")
@@ -237,6 +377,17 @@ class PBAC:
         self.theta = self._theta0.copy()
         self._feasible = self._theta0.copy() if self._is_feasible(self._theta0) else None
         self.adapting = True
+        self.composite = (composite or CompositeSettings()).checked()
+        self.stack = HistoryStack(self.p, self._theta0, self.composite.size)
+        self._Wh = self.allocator.G_pinv
+        self._prev: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._prev_acc: np.ndarray | None = None
+        self._n_steps = 0
+
+    @property
+    def composite_on(self) -> bool:
+        """Whether the concurrent-learning term is active."""
+        return self.p > 0 and self.composite.gain > 0.0
 
     def _is_feasible(self, th: np.ndarray) -> bool:
         """Whether th satisfies the box and the half-spaces."""
@@ -252,7 +403,45 @@ class PBAC:
         if theta0 is not None:
             self._theta0 = np.array(theta0, dtype=float)
             self._feasible = self._theta0.copy() if self._is_feasible(self._theta0) else None
+            self.stack = HistoryStack(self.p, self._theta0, self.composite.size)
         self.theta = self._theta0.copy()
+        self.stack.clear()
+        self._prev = None
+        self._prev_acc = None
+
+    def restart_data(self) -> None:
+        """Forget the last sample (call after a gap in the measurements); the stack is kept."""
+        self._prev = None
+        self._prev_acc = None
+
+    def _record(self, t: float, q: np.ndarray, qd: np.ndarray, dt_nominal: float) -> None:
+        """Offer the interval [t_prev, t] to the stack: midpoint state, qdd = dqd / dt, tau = G u_prev."""
+        prev = self._prev
+        if prev is None:
+            return
+        t0, q0, qd0, tau0 = prev
+        h = t - t0
+        if not (h > 0.0) or (dt_nominal > 0.0 and abs(h - dt_nominal) > 0.25 * dt_nominal):
+            self._prev_acc = None
+            return
+        acc = (qd - qd0) / h
+        acc_prev = self._prev_acc
+        self._prev_acc = acc
+        if acc_prev is None or self._n_steps % self.composite.record_every:
+            return
+        qm, qdm = 0.5 * (q0 + q), 0.5 * (qd0 + qd)
+        h0, Y = self.model.slotine_li(t0 + 0.5 * h, qm, qdm, qdm, acc)
+        Z = self._Wh @ Y
+        z = self._Wh @ (tau0 - h0)
+        if self.stack.novelty(Z) < self.composite.min_novelty:
+            return
+        # smoothness: the force of the acceleration change, M (a_k - a_{k-1}), in Pa vs the point's force
+        # (the terms are affine in qdd_r: their difference at qdd_r = a_k and a_{k-1} is M (a_k - a_{k-1}))
+        h1, Y1 = self.model.slotine_li(t0 + 0.5 * h, qm, qdm, qdm, acc_prev)
+        jump = float(np.linalg.norm(self._Wh @ ((h0 - h1) + (Y - Y1) @ self.theta)))
+        if jump > self.composite.max_accel_jump * (float(np.linalg.norm(z)) + self.composite.p_floor):
+            return
+        self.stack.offer(Z, z, t0 + 0.5 * h)
 
     def evaluate(self, t: float, q: np.ndarray, qd: np.ndarray, ref: RefSample, theta: np.ndarray
                  ) -> tuple[ControlOutput, np.ndarray]:
@@ -279,6 +468,8 @@ class PBAC:
             dtheta = -g.Kpi * (Y.T @ e_r)
         else:
             dtheta = np.zeros(self.p)
+        if self.composite_on and self.adapting and len(self.stack):
+            dtheta = dtheta - g.Kpi * self.composite.gain * self.stack.rate(np.asarray(theta, dtype=float))
         out = ControlOutput(
             u=u, tau=tau, tau_applied=self.allocator.G @ u, e=e, e_dot=e_dot, e_r=e_r,
             saturated=saturated, theta=np.array(theta, dtype=float),
@@ -290,10 +481,25 @@ class PBAC:
 
         The command uses the estimates held at the start of the step; the update
         ``theta <- Proj(theta - dt K_pi Y^T e_r)`` (explicit Euler) is applied afterwards
-        and reported in the output.
+        and reported in the output. With composite adaptation the interval since the previous step
+        is first offered to the history stack, and the stack term is integrated implicitly:
+        ``theta <- Proj((I + dt k_c K_pi R)^-1 (theta - dt K_pi (Y^T e_r - k_c r)))``.
         """
+        if self.composite_on and self.adapting:
+            self._record(t, q, qd, dt)
+            self._n_steps += 1
         out, dtheta = self.evaluate(t, q, qd, ref, self.theta)
-        if self.p and dt > 0.0 and np.any(dtheta != 0.0):
+        if self.composite_on:
+            self._prev = (float(t), np.array(q, dtype=float), np.array(qd, dtype=float),
+                          out.tau_applied.copy())
+        if self.composite_on and self.adapting and len(self.stack) and dt > 0.0:
+            kc = self.composite.gain * self.gains.Kpi
+            grad = dtheta + kc * self.stack.rate(self.theta)  # the gradient part alone
+            A = np.eye(self.p) + dt * kc[:, None] * self.stack.R
+            rhs = self.theta + dt * (grad + kc * self.stack.r)
+            self.theta = project(np.linalg.solve(A, rhs), self.lo, self.hi, self.A, self.b, self.gains.Kpi,
+                                 self._feasible)
+        elif self.p and dt > 0.0 and np.any(dtheta != 0.0):
             self.theta = project(self.theta + dt * dtheta, self.lo, self.hi, self.A, self.b, self.gains.Kpi,
                                  self._feasible)
         out.theta = self.theta.copy()

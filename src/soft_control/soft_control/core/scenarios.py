@@ -24,6 +24,14 @@ K_d = 1 J s of the seed puts the derivative pole at K_d / M_eps ~ 2300 1/s (M_ep
 incl. the payload), which a 500 Hz sampled controller cannot realise (K_d dt / M = 4.6 > 2 is
 unstable); we use K_d = 0.05 J s (K_d dt / M = 0.23). The seed's K_pi is 3 x 3 for five
 parameters and in other units; we use per-parameter rates (see :data:`DEFAULT_KPI`).
+
+Adaptation: along eq. 3.61 |kappa| is constant, so beta is (nearly) constant and the regressor
+columns of alpha_4 and alpha_5 are collinear on the steady circle (only k_b(beta*) is excited);
+alpha_2 acts only where |eps| < 0.005. The seed's gradient law (3.55) therefore leaves alpha_2 and
+alpha_5 off. The scenario uses by default the composite / concurrent-learning term of
+:class:`soft_control.core.pbac.CompositeSettings` (:data:`DEFAULT_COMPOSITE`), whose history stack
+keeps the transient's information (beta from 0 to 1.93 rad) and the eps-near-0 passages;
+``adaptation="gradient"`` gives the seed's law.
 """
 
 from __future__ import annotations
@@ -33,7 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from soft_control.core.core_model import CoreControlModel
-from soft_control.core.pbac import PBACGains, PressureLimits
+from soft_control.core.pbac import CompositeSettings, PBACGains, PressureLimits
 from soft_control.core.reference import Circle361
 from soft_model.core.description import RobotDescription, trunk_description
 from soft_model.core.model import SoftModel, build_model
@@ -53,6 +61,11 @@ DEFAULT_LAMBDA = (1.0, 1.0, 1.0)
 DEFAULT_KPI = (1.0e3, 1.0e5, 1.0e-2, 1.0e-4, 1.0)
 """Adaptation rates for (a1 [J^2/W], a2 [J^2/W], a4, a5 [(N m)^2/W], m [kg^2/W])."""
 DEFAULT_LIMITS = (-60.0e3, 120.0e3)
+DEFAULT_COMPOSITE_GAIN = 1.0e-6
+"""k_c [J / (Pa^2 s^2)] of the composite term: the weakest stack direction (sigma_min ~ 140 Pa per
+relative parameter) then converges in about a second; the implicit update keeps the stiff ones stable."""
+DEFAULT_COMPOSITE = CompositeSettings(gain=DEFAULT_COMPOSITE_GAIN)
+ADAPTATIONS = ("composite", "gradient")
 
 
 def example_effects(desc: RobotDescription, alpha: tuple[float, ...] | np.ndarray, payload: float,
@@ -91,13 +104,23 @@ class Scenario:
     reference: Circle361
     x0: np.ndarray
     description: RobotDescription
+    composite: CompositeSettings | None = None
 
 
 def example_3_7(asymmetry: bool = False, kappa_amp: float = 30.0, kpi: tuple[float, ...] = DEFAULT_KPI,
                 kd: tuple[float, ...] = DEFAULT_KD, kp: tuple[float, ...] = SEED_KP,
-                lam: tuple[float, ...] = DEFAULT_LAMBDA, limits: tuple[float, float] = DEFAULT_LIMITS
+                lam: tuple[float, ...] = DEFAULT_LAMBDA, limits: tuple[float, float] = DEFAULT_LIMITS,
+                adaptation: str = "composite", composite_gain: float = DEFAULT_COMPOSITE_GAIN
                 ) -> Scenario:
-    """Build Example 3.7 (see module docstring); the robot starts straight at rest (q = 0)."""
+    """Build Example 3.7 (see module docstring); the robot starts straight at rest (q = 0).
+
+    Args:
+        adaptation: ``"composite"`` (gradient + concurrent-learning term, gain ``composite_gain``)
+            or ``"gradient"`` (the seed's eq. 3.55 alone).
+    """
+    if adaptation not in ADAPTATIONS:
+        raise ValueError(f"adaptation: got {adaptation!r}, expected one of {', '.join(ADAPTATIONS)}")
+    composite = (CompositeSettings(gain=composite_gain).checked() if adaptation == "composite" else None)
     desc = trunk_description()
     alpha = np.array(ALPHA_SI)
     plant = build_model(desc, example_effects(desc, alpha, PAYLOAD_KG, asymmetry))
@@ -111,6 +134,7 @@ def example_3_7(asymmetry: bool = False, kappa_amp: float = 30.0, kpi: tuple[flo
         gains=PBACGains(Lambda=np.array(lam), Kp=np.array(kp), Kd=np.array(kd), Kpi=np.array(kpi)),
         limits=PressureLimits.uniform(desc.n_bellows, *limits),
         reference=Circle361(1, 0.01, 0.01, kappa_amp, 1.0), x0=np.zeros(2 * desc.nq), description=desc,
+        composite=composite,
     )
 
 

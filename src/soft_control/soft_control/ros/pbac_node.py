@@ -69,6 +69,10 @@ class PbacParams:
     u_max: float = param(100e3, "highest gauge pressure command", unit="Pa", range=(-101325.0, 1e6))
     compensation: str = param("desired", "model terms at the measured state (seed) or at the reference",
                               choices=("state", "desired"))
+    composite_gain: float = param(
+        0.0, "composite / concurrent-learning adaptation gain k_c (0: the seed's gradient law, eq. 3.55)",
+        unit="J/(Pa^2 s^2)", range=(0.0, 1e6))
+    composite_size: int = param(40, "slots of the concurrent-learning history stack", range=(1, 1000))
     freeze_when_saturated: bool = param(True, "anti-windup: no adaptation while a pressure is clipped")
     state_timeout: float = param(0.1, "fault when no valid state for this long", unit="s", range=(1e-3, 10.0))
     velocity_cutoff_hz: float = param(20.0, "low-pass of the differentiated position (no velocity in state)",
@@ -130,7 +134,7 @@ def build_controller(model: Any, p: PbacParams) -> Any:
     """The law of ``p.law`` on ``model`` with the node's gains."""
     from soft_control.core.baselines import ComputedTorque, CTGains, PDGains, PDGravity
     from soft_control.core.core_model import CoreControlModel
-    from soft_control.core.pbac import PBAC, PBACGains, PressureLimits
+    from soft_control.core.pbac import PBAC, CompositeSettings, PBACGains, PressureLimits
 
     adapt = tuple(a for a in p.adapt if a)
     cm = CoreControlModel(model, adapt if p.law == "pbac" else adapt)
@@ -151,7 +155,8 @@ def build_controller(model: Any, p: PbacParams) -> Any:
     gains = PBACGains(_per_joint(p.Lambda, nq, "Lambda"), _per_joint(p.kp, nq, "kp"),
                       _per_joint(p.kd, nq, "kd"), kpi)
     return PBAC(cm, gains, limits, freeze_when_saturated=p.freeze_when_saturated,
-                compensation=p.compensation)
+                compensation=p.compensation,
+                composite=CompositeSettings(gain=p.composite_gain, size=p.composite_size))
 
 
 def _make_node() -> Any:

@@ -2,15 +2,19 @@
 
     soft-pbac-sim --scenario example_3_7 --json OUT.json [--law pbac|pd_gravity|computed_torque]
                   [--plots DIR] [--t-end 120] [--compare pd_gravity,computed_torque|none]
+                  [--adaptation composite|gradient] [--composite-gain 1e-6]
 
 The chosen law runs against the true plant (controller at ``--control-rate`` Hz, zero-order hold,
 plant stepped by one ``soft_model.core.integrate.TrapezoidStepper`` at ``--plant-rate`` Hz); the laws of
 ``--compare`` run on the same scenario afterwards, with the same (wrong) initial estimates held
-fixed. JSON::
+fixed. ``--adaptation composite`` (default) adds the concurrent-learning term of
+``soft_control.core.pbac.CompositeSettings`` to the seed's gradient law; ``gradient`` is eq. 3.55
+alone. JSON::
 
     {"tip_rms_mm_steady": ..., "tip_rms_percent_length": ..., "estimate_ratio_final": {"alpha1": ...,
      "alpha2": ..., "alpha4": ..., "alpha5": ..., "m_delta": ...}, "realtime_factor": ...,
-     "stiffness_ratio_final": {"k_e": ..., "k_b": ...}, "settings": {...}, "comparison": {law: {...}}}
+     "stiffness_ratio_final": {"k_e": ..., "k_b": ...}, "adaptation": {...}, "settings": {...},
+     "comparison": {law: {...}}}
 
 Steady state is t >= ``--steady-from`` (30 s). Exit status 0 when the runs completed, 2 with a
 one-line reason on standard error otherwise.
@@ -35,7 +39,7 @@ def build_law(name: str, sc: Any, ct_omega: float = 10.0) -> Any:
     from soft_control.core.pbac import PBAC
 
     if name == "pbac":
-        return PBAC(sc.control_model, sc.gains, sc.limits, theta0=sc.theta0)
+        return PBAC(sc.control_model, sc.gains, sc.limits, theta0=sc.theta0, composite=sc.composite)
     if name == "pd_gravity":
         return PDGravity(sc.control_model, PDGains(sc.gains.Kp, sc.gains.Kd), sc.limits, theta=sc.theta0)
     if name == "computed_torque":
@@ -84,7 +88,7 @@ def evaluate_run(sc: Any, res: Any, steady_from: float) -> dict[str, Any]:
 
 
 def plot_run(sc: Any, res: Any, out_dir: Path, tag: str,
-             comparison: dict[str, Any] | None = None) -> list[str]:
+             comparison: dict[str, Any] | None = None, information: np.ndarray | None = None) -> list[str]:
     """Figures like the seed's Fig. 3.20 (states vs reference) and 3.21 (estimates): PNG paths."""
     import matplotlib
 
@@ -125,7 +129,8 @@ def plot_run(sc: Any, res: Any, out_dir: Path, tag: str,
         ke, kb = stiffness_functions(a_true, eps, beta)
         ke_h = a_hat[:, 0] + a_hat[:, 1] * (np.tanh(a_hat[:, 2] * eps) ** 2 - 1.0)
         kb_h = a_hat[:, 3] + a_hat[:, 4] * (np.tanh(a_hat[:, 5] * beta) ** 2 - 1.0)
-        fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
+        n_ax = 4 if information is not None else 3
+        fig, axes = plt.subplots(n_ax, 1, figsize=(8, 2.5 * n_ax), sharex=True)
         axes[0].plot(res.t, ke_h / ke, label=r"$\tilde k_e / k_e$")
         axes[0].plot(res.t, kb_h / kb, label=r"$\tilde k_b / k_b$")
         axes[0].plot(res.t, res.theta[:, 4] / sc.theta_true[4], label=r"$\tilde m_\delta / m_\delta$")
@@ -139,8 +144,12 @@ def plot_run(sc: Any, res: Any, out_dir: Path, tag: str,
         axes[1].legend(loc="lower right", ncol=3)
         axes[2].plot(res.t, res.u / 1e3, lw=0.8)
         axes[2].set_ylabel("pressure [kPa]")
-        axes[2].set_xlabel("t [s]")
-        fig.suptitle("Example 3.7: stiffness and payload estimates (PBAC)")
+        if information is not None:
+            axes[3].semilogy(res.t, np.maximum(information, 1e-6), lw=1.0)
+            axes[3].set_ylabel(r"stack $\sigma_{min}$ [Pa]")
+        axes[-1].set_xlabel("t [s]")
+        mode = "composite" if information is not None else "gradient"
+        fig.suptitle(f"Example 3.7: stiffness and payload estimates (PBAC, {mode} adaptation)")
         fig.tight_layout()
         p = out_dir / f"fig_3_21_estimates_{tag}.png"
         fig.savefig(p, dpi=110)
@@ -189,11 +198,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--kappa-amp", type=float, default=30.0, help="curvature amplitude of eq. 3.61 [1/m]")
     ap.add_argument("--kpi", default=None, help="adaptation rates a1,a2,a4,a5,m (5 numbers)")
     ap.add_argument("--kd", default=None, help="K_d eps,kx,ky (3 numbers)")
+    ap.add_argument("--adaptation", default="composite", choices=["composite", "gradient"],
+                    help="PBAC update: gradient (eq. 3.55) + concurrent-learning stack, or gradient only")
+    ap.add_argument("--composite-gain", type=float, default=None,
+                    help="k_c of the concurrent-learning term [J/(Pa^2 s^2)] (default 1e-6)")
     ap.add_argument("--ct-omega", type=float, default=10.0, help="computed-torque natural frequency [rad/s]")
     args = ap.parse_args(argv)
     try:
         from soft_control.core.closed_loop import simulate_closed_loop
-        from soft_control.core.scenarios import DEFAULT_KD, DEFAULT_KPI, example_3_7
+        from soft_control.core.scenarios import DEFAULT_COMPOSITE_GAIN, DEFAULT_KD, DEFAULT_KPI, example_3_7
 
         kpi = DEFAULT_KPI if args.kpi is None else _floats(args.kpi, 5, "--kpi")
         kd = DEFAULT_KD if args.kd is None else _floats(args.kd, 3, "--kd")
@@ -204,15 +217,39 @@ def main(argv: list[str] | None = None) -> int:
                 raise ValueError(f"--compare: got {c!r}, expected laws among {', '.join(LAWS)}")
         compare = [c for c in compare if c != args.law]
 
-        def run(law_name: str) -> tuple[Any, Any]:
-            sc = example_3_7(asymmetry=args.asymmetry, kappa_amp=args.kappa_amp, kpi=kpi, kd=kd)
-            law = build_law(law_name, sc, args.ct_omega)
-            res = simulate_closed_loop(sc.plant, law, sc.reference.sample, sc.x0, args.t_end,
-                                       args.control_rate, args.plant_rate, record_every=5)
-            return sc, res
+        kc = DEFAULT_COMPOSITE_GAIN if args.composite_gain is None else args.composite_gain
+        record_every = 5
 
-        sc, res = run(args.law)
+        def run(law_name: str) -> tuple[Any, Any, Any, list[float]]:
+            sc = example_3_7(asymmetry=args.asymmetry, kappa_amp=args.kappa_amp, kpi=kpi, kd=kd,
+                             adaptation=args.adaptation, composite_gain=kc)
+            law = build_law(law_name, sc, args.ct_omega)
+            info: list[float] = []
+            stack = getattr(law, "stack", None)
+            if stack is not None and getattr(law, "composite_on", False):
+                step = law.step
+                count = [0]
+
+                def logged(t: float, q: Any, qd: Any, ref: Any, dt: float) -> Any:
+                    out = step(t, q, qd, ref, dt)
+                    if count[0] % record_every == 0:
+                        info.append(stack.information())
+                    count[0] += 1
+                    return out
+
+                law.step = logged
+            res = simulate_closed_loop(sc.plant, law, sc.reference.sample, sc.x0, args.t_end,
+                                       args.control_rate, args.plant_rate, record_every=record_every)
+            return sc, res, law, info
+
+        sc, res, law, info = run(args.law)
         out = {"scenario": args.scenario, "law": args.law, **evaluate_run(sc, res, args.steady_from)}
+        if args.law == "pbac":
+            out["adaptation"] = {"mode": args.adaptation, "composite_gain": kc if law.composite_on else 0.0,
+                                 "stack_size": len(law.stack),
+                                 "stack_information_pa": law.stack.information(),
+                                 "stack_replacements": law.stack.replacements,
+                                 "stack_times_s": sorted(law.stack.times)}
         out["settings"] = {
             "t_end_s": args.t_end, "steady_from_s": args.steady_from, "control_rate_hz": args.control_rate,
             "plant_rate_hz": args.plant_rate, "asymmetry": args.asymmetry, "kappa_amp_per_m": args.kappa_amp,
@@ -225,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
         comp_results = {}
         out["comparison"] = {}
         for c in compare:
-            sc_c, res_c = run(c)
+            sc_c, res_c, _, _ = run(c)
             comp_results[c] = res_c
             ev = evaluate_run(sc_c, res_c, args.steady_from)
             ev.pop("estimate_ratio_final")
@@ -233,7 +270,8 @@ def main(argv: list[str] | None = None) -> int:
             out["comparison"][c] = ev
         if args.plots is not None:
             allres = {args.law: res, **comp_results}
-            files = plot_run(sc, res, args.plots, args.law, allres if compare else None)
+            files = plot_run(sc, res, args.plots, args.law, allres if compare else None,
+                             np.array(info) if len(info) == len(res.t) else None)
             for c, r in comp_results.items():
                 files += plot_run(sc, r, args.plots, c)
             out["plots"] = files

@@ -19,6 +19,12 @@ Codes and parameter layouts (N links, nq = 3 N, nb bellows):
     CREEP       6   a1 (nq), a2 (nq), K (nq)        states lambda (nq)
     PAYLOAD     7   (m_total, a_g (3))              tip point mass
     LAG         8   (T,)                            input effect, states p (nb)
+    LINEAR      9   K (nq*nq), D (nq*nq), f0 (nq)   F = f0 - K q - D qd (``base.compiled_linear``)
+    TIP_WRENCH 10   follower, m (3), f (3), n,      F = J_tip^T s(t) (R^T m, R^T f) (follower: (m, f)),
+                    t_tab (n), s_tab (n)            s = np.interp(t, t_tab, s_tab) (``compiled_tip_wrench``)
+
+LINEAR and TIP_WRENCH are generic: a user's effect (e.g. the benchmarks' ``rod_elasticity`` and
+``end_moment``) runs compiled by returning them from its ``compiled_params``.
 """
 
 from __future__ import annotations
@@ -36,6 +42,7 @@ from .effects.base import _h_s, elastic_kernel
 GRAVITY, ELASTIC, RADIAL, DAMPING = (_base.CODE_GRAVITY, _base.CODE_ELASTIC, _base.CODE_RADIAL,
                                      _base.CODE_DAMPING)  # fmt: skip
 ACTUATION, CREEP, PAYLOAD, LAG = _base.CODE_ACTUATION, _base.CODE_CREEP, _base.CODE_PAYLOAD, _base.CODE_LAG
+LINEAR, TIP_WRENCH = _base.CODE_LINEAR, _base.CODE_TIP_WRENCH
 
 
 class Packed:
@@ -106,6 +113,10 @@ class FastBuffers:
         self.e = np.zeros(nx)
         self.fw = np.zeros(nx)
         self.L = np.zeros((nq, nq))  # Cholesky factor of M + added mass
+        self.S = np.zeros((nq, nq))  # Schur complement of the Newton matrix (step_relinearized)
+        self.piv = np.zeros(nq, dtype=np.int64)
+        self.r = np.zeros(nq)
+        self.d = np.zeros(nx)
 
 
 # ----------------------------------------------------------------------------------------------- kernels
@@ -216,6 +227,14 @@ def _eval(
         elif code == PAYLOAD:
             mass = P[o]
             _payload(mass, P[o + 1 : o + 4], g_tip, J_tip, Jd_tip, qd, nq, F, Mt)
+        elif code == LINEAR:
+            for a in range(nq):
+                acc = P[o + 2 * nq * nq + a]
+                for b in range(nq):
+                    acc -= P[o + a * nq + b] * q[b] + P[o + nq * nq + a * nq + b] * qd[b]
+                F[a] += acc
+        elif code == TIP_WRENCH:
+            _tip_wrench(P[o : o + E[j, 2]], t, g_tip, J_tip, nq, F)
     # accelerations: Mt qdd = F - C qd
     for a in range(nq):
         xd[a] = qd[a]
@@ -238,6 +257,42 @@ def _eval(
             T = P[o]
             for k in range(nb):
                 xd[s + k] = (u[k] - x[s + k]) / T
+
+
+@njit(cache=True)
+def _tip_wrench(Pw, t, g_tip, J_tip, nq, F):
+    """F += J_tip^T s(t) w_body, Pw = (follower, m (3), f (3), n, t_tab (n), s_tab (n))."""
+    n = int(Pw[7])
+    tt = Pw[8 : 8 + n]
+    ss = Pw[8 + n : 8 + 2 * n]
+    if t <= tt[0]:
+        s = ss[0]
+    elif t >= tt[n - 1]:
+        s = ss[n - 1]
+    else:
+        lo = 0
+        hi = n - 1
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if tt[mid] <= t:
+                lo = mid
+            else:
+                hi = mid
+        a = (t - tt[lo]) / (tt[hi] - tt[lo])
+        s = (1.0 - a) * ss[lo] + a * ss[hi]
+    wb = np.empty(6)
+    for r in range(3):
+        if Pw[0] != 0.0:
+            wb[r] = Pw[1 + r]
+            wb[3 + r] = Pw[4 + r]
+        else:
+            wb[r] = g_tip[0, r] * Pw[1] + g_tip[1, r] * Pw[2] + g_tip[2, r] * Pw[3]
+            wb[3 + r] = g_tip[0, r] * Pw[4] + g_tip[1, r] * Pw[5] + g_tip[2, r] * Pw[6]
+    for a in range(nq):
+        acc = 0.0
+        for r in range(6):
+            acc += J_tip[r, a] * wb[r]
+        F[a] += s * acc
 
 
 @njit(cache=True)
@@ -351,10 +406,8 @@ def _gravity_stiffness(
 
 
 @njit(cache=True)
-def _jacobian(
-    lengths, E, P, nq, nb, nx, x, C, J_tip, Jd_tip, Mt, K, D, Kt, tmp, q2, use_kg, Kg, J,
-):  # fmt: skip
-    """Newton matrix d xdot / d x (into J) at the last evaluated state (model.newton_jacobian)."""
+def _stiffness_damping(lengths, E, P, nq, x, C, J_tip, Jd_tip, K, D, Kt, tmp, q2, use_kg, Kg):
+    """K = -d force/dq (+ Kg if use_kg) and D = C - d force/dqd of the effects at the last evaluated state."""
     q = x[:nq]
     qd = x[nq : 2 * nq]
     nl = lengths.shape[0]
@@ -362,9 +415,6 @@ def _jacobian(
         for b in range(nq):
             K[a, b] = Kg[a, b] if use_kg else 0.0
             D[a, b] = C[a, b]
-    for a in range(nx):
-        for b in range(nx):
-            J[a, b] = 0.0
     n_eff = E.shape[0]
     for j in range(n_eff):
         code = E[j, 0]
@@ -404,6 +454,23 @@ def _jacobian(
                 D[a, a] += P[o + a]
         elif code == PAYLOAD:
             _payload_damping(P[o], J_tip, Jd_tip, qd, nq, D)
+        elif code == LINEAR:
+            for a in range(nq):
+                for b in range(nq):
+                    K[a, b] += P[o + a * nq + b]
+                    D[a, b] += P[o + nq * nq + a * nq + b]
+
+
+@njit(cache=True)
+def _jacobian(
+    lengths, E, P, nq, nb, nx, x, C, J_tip, Jd_tip, Mt, K, D, Kt, tmp, q2, use_kg, Kg, J,
+):  # fmt: skip
+    """Newton matrix d xdot / d x (into J) at the last evaluated state (model.newton_jacobian)."""
+    _stiffness_damping(lengths, E, P, nq, x, C, J_tip, Jd_tip, K, D, Kt, tmp, q2, use_kg, Kg)
+    for a in range(nx):
+        for b in range(nx):
+            J[a, b] = 0.0
+    n_eff = E.shape[0]
     Minv = np.linalg.inv(Mt)
     for a in range(nq):
         J[a, nq + a] = 1.0
@@ -470,6 +537,181 @@ def _newton_matrix(B, E, P, nq, nb, nx, half, x, use_kg, W, Hinv):
         for b in range(nx):
             H[a, b] -= half * J[a, b]
     Hinv[:, :] = np.linalg.inv(H)
+
+
+@njit(cache=True)
+def _lu_solve(S, piv, b):
+    """b <- S^-1 b by LU with partial pivoting, S (n, n) overwritten by its factors (no allocation).
+
+    Returns False when S is singular (b is then left partly solved)."""
+    n = S.shape[0]
+    for k in range(n):
+        p = k
+        big = abs(S[k, k])
+        for i in range(k + 1, n):
+            if abs(S[i, k]) > big:
+                big = abs(S[i, k])
+                p = i
+        if not big > 0.0:
+            return False
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                tmp = S[k, j]
+                S[k, j] = S[p, j]
+                S[p, j] = tmp
+            tmp = b[k]
+            b[k] = b[p]
+            b[p] = tmp
+        d = 1.0 / S[k, k]
+        for i in range(k + 1, n):
+            f = S[i, k] * d
+            if f != 0.0:
+                S[i, k] = f
+                for j in range(k + 1, n):
+                    S[i, j] -= f * S[k, j]
+                b[i] -= f * b[k]
+            else:
+                S[i, k] = 0.0
+    for i in range(n - 1, -1, -1):
+        acc = b[i]
+        for j in range(i + 1, n):
+            acc -= S[i, j] * b[j]
+        b[i] = acc / S[i, i]
+    return True
+
+
+@njit(cache=True)
+def _newton_solve(B, E, P, nq, nb, nx, half, x, use_kg, W, e, d):
+    """d = (I - h/2 J)^-1 e with J the Newton matrix at the last evaluated state x, by the velocity
+    Schur complement (no nx x nx matrix, no M^-1):
+
+        (M + h/2 D + h^2/4 K - h^2/4 Fz Dz^-1 Zv) dv = M e_v - h/2 K e_q + h/2 Fz Dz^-1 e_z,
+        dq = e_q + h/2 dv,   dz = Dz^-1 (e_z + h/2 Zv dv),   Dz = I - h/2 Zz,
+
+    exact for the library's extra states (creep, actuator lag: Zq = 0, Zz diagonal). K includes
+    the gravity stiffness in W's Kg if use_kg (built by the caller). Returns False if singular.
+    """
+    lengths = B[0]
+    M, C, fg, g_tip, J_tip, Jd_tip, scr, Mt, F, p, tmp, Kt = W[0:12]
+    K, D, Kg, q2 = W[12], W[13], W[14], W[15]
+    S, piv, r = W[30], W[31], W[32]
+    _stiffness_damping(lengths, E, P, nq, x, C, J_tip, Jd_tip, K, D, Kt, tmp, q2, use_kg, Kg)
+    hh = half * half
+    for a in range(nq):
+        acc = 0.0
+        for b in range(nq):
+            S[a, b] = Mt[a, b] + half * D[a, b] + hh * K[a, b]
+            acc += Mt[a, b] * e[nq + b] - half * K[a, b] * e[b]
+        r[a] = acc
+    n_eff = E.shape[0]
+    lag_s = -1
+    lag_o = -1
+    for j in range(n_eff):
+        if E[j, 0] == LAG:
+            lag_s = E[j, 3]
+            lag_o = E[j, 1]
+    for j in range(n_eff):
+        code = E[j, 0]
+        o = E[j, 1]
+        s = E[j, 3]
+        if code == CREEP:
+            for a in range(nq):
+                kc = P[o + 2 * nq + a]
+                dz = 1.0 + half * P[o + a]
+                S[a, a] += hh * kc * P[o + nq + a] / dz
+                r[a] += half * kc * e[s + a] / dz
+        elif code == ACTUATION and lag_s >= 0:
+            dz = 1.0 + half / P[lag_o]
+            for a in range(nq):
+                acc = 0.0
+                for k in range(nb):
+                    acc += P[o + a * nb + k] * e[lag_s + k]
+                r[a] += half * acc / dz
+    if not _lu_solve(S, piv, r):
+        return False
+    for a in range(nq):
+        d[nq + a] = r[a]
+        d[a] = e[a] + half * r[a]
+    for a in range(2 * nq, nx):
+        d[a] = e[a]
+    for j in range(n_eff):
+        code = E[j, 0]
+        o = E[j, 1]
+        s = E[j, 3]
+        if code == CREEP:
+            for a in range(nq):
+                d[s + a] = (e[s + a] - half * P[o + nq + a] * r[a]) / (1.0 + half * P[o + a])
+        elif code == LAG:
+            for k in range(nb):
+                d[s + k] = e[s + k] / (1.0 + half / P[o])
+    return True
+
+
+@njit(cache=True)
+def step_relinearized(B, E, P, nq, nb, nx, t1, h, u1, x, f, scale, tol, max_it, rebuild, use_kg, W, stats):
+    """One trapezoid step like ``step_kernel``, the Newton matrix re-linearized at every iterate.
+
+    Each Newton correction solves with M, C (the sweep of the iterate's own evaluation), the
+    effects' K, D at the iterate and, if use_kg, the gravity stiffness of the step's start (rebuilt
+    when ``rebuild``), by the Schur complement of ``_newton_solve`` (an nq x nq LU, no sweep). The
+    predictor is the same linearly implicit step from (x, f) at the step's start. Same stopping test.
+    """
+    rtol, atol, relax = tol
+    half = 0.5 * h
+    base = W[25]
+    e = W[26]
+    fw = W[27]
+    w = W[28]
+    d = W[33]
+    if rebuild and use_kg:
+        lengths, nsteps, link_data, ag, tip_mass, scheme = B
+        _gravity_stiffness(
+            lengths, nsteps, link_data, ag, tip_mass, scheme, x[:nq], W[2], W[15], W[23], W[17], W[18],
+            W[16], W[19], W[20], W[21], W[22], W[14],
+        )  # fmt: skip
+    for a in range(nx):
+        base[a] = x[a] + half * f[a]
+        e[a] = -h * f[a]
+    if not _newton_solve(B, E, P, nq, nb, nx, half, x, use_kg, W, e, d):
+        stats[4] = 1
+        return -1
+    for a in range(nx):
+        w[a] = x[a] - d[a]
+    it = 0
+    while True:
+        it += 1
+        _eval_t(B, E, P, nq, nb, t1, w, u1, W, fw)
+        r = 0.0
+        for a in range(nx):
+            e[a] = w[a] - base[a] - half * fw[a]
+            sc = max(abs(w[a]), scale[a])
+            ra = abs(e[a]) / (atol + rtol * sc)
+            if ra > r or ra != ra:
+                r = ra
+        if r <= 1.0:
+            break
+        if it >= max_it:
+            stats[2] += 1
+            break
+        if r != r or not _newton_solve(B, E, P, nq, nb, nx, half, w, use_kg, W, e, d):
+            stats[4] = 1
+            return -1
+        for a in range(nx):
+            w[a] -= relax * d[a]
+    for a in range(nx):
+        if not np.isfinite(w[a]):
+            stats[4] = 1
+            return -1
+    for a in range(nx):
+        x[a] = w[a]
+        f[a] = fw[a]
+        if abs(w[a]) > scale[a]:
+            scale[a] = abs(w[a])
+    stats[0] += it
+    if it > stats[1]:
+        stats[1] = it
+    return it
 
 
 @njit(cache=True)
@@ -541,7 +783,7 @@ def step_kernel(B, E, P, nq, nb, nx, t1, h, u1, x, f, scale, tol, max_it, rebuil
 @njit(cache=True)
 def run_kernel(
     B, E, P, nq, nb, nx, t_grid, Ug, X, Fd, i0, i1, n0, x, f, scale, tol, max_it, every, use_kg, Hinv, W,
-    stats,
+    stats, relin=False,
 ):  # fmt: skip
     """Steps i0..i1-1 of the grid t_grid (n+1,) with pressures Ug (n+1, nb); fills X[i+1], Fd[i+1] (nx,).
 
@@ -551,10 +793,16 @@ def run_kernel(
     for i in range(i0, i1):
         h = t_grid[i + 1] - t_grid[i]
         rebuild = (n0 + i - i0) % every == 0
-        it = step_kernel(
-            B, E, P, nq, nb, nx, t_grid[i + 1], h, Ug[i + 1], x, f, scale, tol, max_it, rebuild, use_kg, Hinv,
-            W, stats,
-        )  # fmt: skip
+        if relin:
+            it = step_relinearized(
+                B, E, P, nq, nb, nx, t_grid[i + 1], h, Ug[i + 1], x, f, scale, tol, max_it, rebuild, use_kg,
+                W, stats,
+            )  # fmt: skip
+        else:
+            it = step_kernel(
+                B, E, P, nq, nb, nx, t_grid[i + 1], h, Ug[i + 1], x, f, scale, tol, max_it, rebuild, use_kg,
+                Hinv, W, stats,
+            )  # fmt: skip
         if it < 0:
             return i + 1
         for a in range(nx):
@@ -570,8 +818,8 @@ def buffers_tuple(ws: Any, fb: FastBuffers, J: np.ndarray) -> tuple:
         dyn.M, dyn.C, dyn.fg, dyn.g_tip, dyn.J_tip, dyn.Jd_tip, dyn.scratch, ws.M_total, ws.F, fb.p, fb.tmp,
         fb.Kt,
         fb.K, fb.D, fb.Kg, fb.q2, fb.fg2, fb.M2, fb.C2, fb.g2, fb.J2, fb.Jd2, fb.scratch2, fb.zero, J,
-        fb.base, fb.e, fb.fw, fb.w, fb.L,
+        fb.base, fb.e, fb.fw, fb.w, fb.L, fb.S, fb.piv, fb.r, fb.d,
     )  # fmt: skip
 
 
-__all__ = ["pack", "Packed", "FastBuffers", "step_kernel", "run_kernel", "buffers_tuple"]
+__all__ = ["pack", "Packed", "FastBuffers", "step_kernel", "step_relinearized", "run_kernel", "buffers_tuple"]

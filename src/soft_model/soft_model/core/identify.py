@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -492,6 +492,10 @@ class FitSettings:
             The returned model keeps its own spatial settings.
         typical: (parameter name, typical magnitude) pairs used as scales where the start value
             is much smaller (e.g. a candidate effect started switched off).
+        start_grid: for a free effect that declares ``start_grid(q)`` (start values of its
+            nonlinear parameters, e.g. the tanh rates of ``hyperelastic_stiffening``), try every
+            grid point with its free linear parameters re-estimated by the equation error, and
+            start the output error from the best one if it simulates better than the start.
     """
 
     f_s: float = 100.0
@@ -511,6 +515,7 @@ class FitSettings:
     balance: bool = True
     n_s_per_link: int | None = 6
     typical: tuple[tuple[str, float], ...] = ()
+    start_grid: bool = True
 
 
 @dataclass
@@ -735,6 +740,7 @@ def equation_error(
     window_s: float = 0.12,
     quasi_static: bool = True,
     ridge: float = 1e-2,
+    free: Collection[str] | None = None,
 ) -> tuple[Any, dict[str, Any]]:
     """Weighted bounded linear least squares of the linear parameters on the equation of motion.
 
@@ -748,6 +754,8 @@ def equation_error(
             noisy or under-resolved accelerations do not bias the stiffness and gains).
         ridge: Tikhonov weight pulling each scaled parameter towards its start value (keeps
             parameters the rows do not determine, e.g. damping at rest, where they were).
+        free: full parameter names (``effect.theta_name``) that may change (None: every linear
+            parameter); the other linear parameters are held at their values.
 
     Returns (model with the fitted linear parameters, info dict).
     """
@@ -755,11 +763,18 @@ def equation_error(
     from .effects.base import EvalContext
 
     effs = model_effects(model)
-    lin = []  # (name, effect, indices in theta of linear params)
+    lin = []  # (name, effect, indices in theta of the free linear params, their regressor columns)
     for n, e in effs.items():
         mask = np.asarray(e.linear_mask(), bool)
         if mask.size and mask.any():
-            lin.append((n, e, np.where(mask)[0]))
+            ix = np.where(mask)[0]
+            if free is not None:
+                tn = e.theta_names()
+                cols = np.array([c for c, i in enumerate(ix) if f"{n}.{tn[i]}" in free], int)
+            else:
+                cols = np.arange(len(ix))
+            if len(cols):
+                lin.append((n, e, ix[cols], cols))
     if not lin:
         return model, {"rows": 0, "note": "no linear parameters"}
     desc = model.description
@@ -812,7 +827,7 @@ def equation_error(
                 f = np.asarray(eff.force(ctx), float)
                 entry = next((x for x in lin if x[0] == n), None)
                 if entry is not None:
-                    R = np.asarray(eff.regressor(ctx), float)
+                    R = np.asarray(eff.regressor(ctx), float)[:, entry[3]]
                     th = np.asarray(eff.theta(), float)[entry[2]]
                     lhs = lhs - (f - R @ th)
                     cols.append(R)
@@ -833,9 +848,9 @@ def equation_error(
         s_j = float(np.std(b[J == j])) or 1.0
         w[J == j] = 1.0 / s_j
     rows_w.append(w)
-    theta_lin0 = np.concatenate([np.asarray(eff.theta(), float)[ix] for _, eff, ix in lin])
-    lo = np.concatenate([np.asarray(eff.bounds()[0], float)[ix] for _, eff, ix in lin])
-    hi = np.concatenate([np.asarray(eff.bounds()[1], float)[ix] for _, eff, ix in lin])
+    theta_lin0 = np.concatenate([np.asarray(eff.theta(), float)[ix] for _, eff, ix, _c in lin])
+    lo = np.concatenate([np.asarray(eff.bounds()[0], float)[ix] for _, eff, ix, _c in lin])
+    hi = np.concatenate([np.asarray(eff.bounds()[1], float)[ix] for _, eff, ix, _c in lin])
     sc = np.where(np.abs(theta_lin0) > 0, np.abs(theta_lin0), 1.0)
     Aw = A * w[:, None] * sc[None, :]
     bw = b * w
@@ -1050,6 +1065,10 @@ def fit(
         except (ValueError, np.linalg.LinAlgError) as exc:
             eqinfo = {"note": f"equation error skipped: {exc}"}
         progress("equation error done", 0.1)
+    if settings.start_grid:
+        model, ginfo = _grid_start(model, exps, segs, scales, settings, desc.total_length)
+        if ginfo:
+            eqinfo["start_grid"] = ginfo
     spec = param_spec(model, exps, settings.free_effects, settings.fixed, x0_free, x0_vals,
                       typical=dict(settings.typical))
     problem = _Problem(model, spec, segs, scales, settings, desc.total_length)
@@ -1157,6 +1176,79 @@ def fit(
         message,
         eqinfo,
     )
+
+
+def _grid_start(
+    model: Any,
+    exps: Sequence[Experiment],
+    segs: list[_Segment],
+    scales: np.ndarray,
+    settings: FitSettings,
+    length: float,
+) -> tuple[Any, dict[str, Any]]:
+    """Start values from the start grids the free effects declare (variable projection on a grid).
+
+    For every grid point of an effect's nonlinear parameters, the free linear parameters are
+    re-estimated by :func:`equation_error` (a linear problem for fixed nonlinear parameters) and
+    the model is simulated once; the best point gets the one-factor scale search on its linear
+    parameters. Effects with a grid are treated one after the other. Returns (the model, with the
+    best grid point if it simulates better than ``model``, else ``model``; info, {} without grid).
+    """
+    spec0 = param_spec(model, exps, settings.free_effects, settings.fixed)
+    free_names = {n for n, f in zip(spec0.names, spec0.free, strict=True) if f}
+    gridded = []
+    for n, e in model_effects(model).items():
+        fn = getattr(e, "start_grid", None)
+        if fn is None:
+            continue
+        tn = e.theta_names()
+        lin = np.asarray(e.linear_mask(), bool)
+        free_e = np.array([f"{n}.{t}" in free_names for t in tn], bool)
+        if (free_e & ~lin).any():
+            gridded.append((n, free_e))
+    if not gridded:
+        return model, {}
+    t0 = time.perf_counter()
+    q_meas = np.concatenate([e.q for e in exps], axis=0)
+    nq = model.description.nq
+
+    def cost_of(m: Any) -> tuple[float, list]:
+        sp = param_spec(m, exps, settings.free_effects, settings.fixed)
+        r, st = _Problem(m, sp, segs, scales, settings, length).residuals(sp.theta0, with_states=True)  # type: ignore[misc]
+        return float(np.sum(np.asarray(r) ** 2)), st
+
+    c_start, states = cost_of(model)
+    sim_q = _sim_on_exp_grid(exps, segs, states, nq)
+    best, c_best = model, c_start
+    info: dict[str, Any] = {"cost_start": 0.5 * c_start, "points": 0}
+    for n, free_e in gridded:
+        e = model_effects(best)[n]
+        th_now = np.asarray(e.theta(), float)
+        cand: list[tuple[float, Any]] = []
+        for th in e.start_grid(q_meas):
+            th = np.where(free_e, np.asarray(th, float), th_now)
+            try:
+                m = rebuild(best, {**model_effects(best), n: e.with_theta(th)})
+                m_ee, ee = equation_error(m, exps, sim_q, free=free_names)
+                c, _ = cost_of(m_ee)
+            except (ValueError, FloatingPointError, np.linalg.LinAlgError):
+                continue
+            info["points"] += 1
+            if np.isfinite(c):
+                cand.append((c, m_ee))
+        if not cand:
+            continue
+        c_g, m_g = min(cand, key=lambda x: x[0])
+        spec_g = param_spec(m_g, exps, settings.free_effects, settings.fixed)
+        m_sc, c_sc, _fac = _scale_search(m_g, spec_g, segs, scales, settings, length, c_g)
+        if c_sc < c_g:
+            m_g, c_g = m_sc, c_sc
+        if c_g < c_best:
+            best, c_best = m_g, c_g
+            info[n] = {k: v for k, v in model_effects(m_g)[n].to_params().items()}
+    info.update({"cost_best": 0.5 * c_best, "accepted": best is not model,
+                 "elapsed_s": round(time.perf_counter() - t0, 2)})
+    return best, info
 
 
 def _scale_search(

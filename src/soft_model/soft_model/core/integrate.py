@@ -33,6 +33,7 @@ from . import fast as _fast
 from .model import ModelWorkspace, SoftModel, evaluate, gravity_stiffness, inverse, newton_jacobian
 
 METHODS = ("trapezoid", "reference")
+NEWTON = ("relinearized", "frozen")
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,15 @@ class TimeSettings:
             truncation error at usual f_s; 1e-9/1e-11 changes a 60 s run by ~1e-5 1/m).
         max_newton: maximum Newton iterations per step.
         relax: the seed's step factor alpha^+ in (0, 1].
-        jacobian_every: rebuild the Newton matrix every this many steps (1: every step).
+        jacobian_every: rebuild the Newton matrix every this many steps (1: every step); with
+            ``newton="relinearized"`` only the gravity stiffness (if ``gravity_stiffness``) is
+            rebuilt this often, the rest of the matrix follows every iterate.
+        newton: "relinearized" (default): each Newton correction uses the matrix at the current
+            iterate (M, C of its own evaluation, the effects' K, D there), solved through the
+            velocity Schur complement (an nq x nq LU, no extra sweep); "frozen": the seed's
+            matrix built at the step's start (every ``jacobian_every`` steps) and inverted once,
+            rebuilt once within a step that contracts by less than 4x. Same predictor, same
+            stopping test: both give the trapezoid solution to the Newton tolerance.
         ref_method: "DOP853" or "Radau" for the reference.
         ref_rtol, ref_atol: tolerances of the reference.
         gravity_stiffness: add d f_g/dq (forward differences of the sweep, nq sweeps without C)
@@ -67,6 +76,7 @@ class TimeSettings:
     ref_atol: float = 1e-12
     gravity_stiffness: bool = False
     fast: bool | None = None
+    newton: str = "relinearized"
 
     def __post_init__(self) -> None:
         if not (isinstance(self.f_s, (int, float)) and math.isfinite(self.f_s) and self.f_s > 0):
@@ -77,6 +87,8 @@ class TimeSettings:
             raise ValueError(f"time.ref_method: got {self.ref_method!r}, expected DOP853 or Radau")
         if not (0.0 < self.relax <= 1.0):
             raise ValueError(f"time.relax: got {self.relax!r}, expected a number in (0, 1]")
+        if self.newton not in NEWTON:
+            raise ValueError(f"time.newton: got {self.newton!r}, expected one of {', '.join(NEWTON)}")
         if int(self.max_newton) < 1 or int(self.jacobian_every) < 1:
             raise ValueError("time.max_newton, time.jacobian_every: expected integers >= 1")
 
@@ -316,6 +328,7 @@ class TrapezoidStepper:
         self._max_it = int(st.max_newton)
         self._every = int(st.jacobian_every)
         self._use_kg = bool(st.gravity_stiffness) and "gravity" in model.effects
+        self._relin = st.newton == "relinearized"
         packed = None if st.fast is False else _packed(model, self.ws)
         if st.fast is True and packed is None:
             raise ValueError(
@@ -378,10 +391,16 @@ class TrapezoidStepper:
         t1 = self.t + h
         if self.fast:
             m = self.model
-            it = _fast.step_kernel(
-                self._B, self._E, self._P, m.nq, m.n_bellows, m.nx, t1, h, u, self.x, self.f, self.scale,
-                self._tol, self._max_it, rebuild, self._use_kg, self.Hinv, self._W, self.stats,
-            )  # fmt: skip
+            if self._relin:
+                it = _fast.step_relinearized(
+                    self._B, self._E, self._P, m.nq, m.n_bellows, m.nx, t1, h, u, self.x, self.f, self.scale,
+                    self._tol, self._max_it, rebuild, self._use_kg, self._W, self.stats,
+                )  # fmt: skip
+            else:
+                it = _fast.step_kernel(
+                    self._B, self._E, self._P, m.nq, m.n_bellows, m.nx, t1, h, u, self.x, self.f, self.scale,
+                    self._tol, self._max_it, rebuild, self._use_kg, self.Hinv, self._W, self.stats,
+                )  # fmt: skip
             if it < 0:
                 raise FloatingPointError(
                     f"simulate: the trapezoid diverged at t = {t1:g} s (try a higher f_s)"
@@ -393,7 +412,51 @@ class TrapezoidStepper:
         self.n += 1
         return self.x
 
+    def _solve_here(self, h: float, e: np.ndarray) -> np.ndarray:
+        """(I - h/2 J)^-1 e with J the Newton matrix at the last evaluated state (Python path of
+        ``newton="relinearized"``; the gravity stiffness is the one of the last rebuild)."""
+        newton_jacobian(self.model, self.ws, self.J, self._Kg if self._use_kg else None)
+        return np.linalg.solve(self._eye - (0.5 * h) * self.J, e)
+
+    def _step_python_relin(self, t1: float, h: float, u: np.ndarray, rebuild: bool) -> None:
+        st = self.settings
+        rtol, atol, relax = st.rtol, st.atol, st.relax
+        half = 0.5 * h
+        x, f, base, e = self.x, self.f, self._base, self._e
+        if rebuild and self._use_kg:
+            gravity_stiffness(self.model, self.ws, self._Kg)
+        np.multiply(f, half, out=base)
+        base += x
+        w = x + self._solve_here(h, h * f)
+        it = 0
+        scale = self.scale
+        while True:
+            it += 1
+            fw = evaluate(self.model, self.ws, t1, w, u)
+            np.subtract(w, base, out=e)
+            e -= half * fw
+            r = float(np.max(np.abs(e) / (atol + rtol * np.maximum(np.abs(w), scale))))
+            if r <= 1.0:
+                break
+            if it >= self._max_it:
+                self.stats[2] += 1
+                break
+            if not np.isfinite(r):
+                break
+            w -= relax * self._solve_here(h, e)
+        if not np.all(np.isfinite(w)):
+            self.stats[4] = 1
+            raise FloatingPointError(f"simulate: the trapezoid diverged at t = {t1:g} s (try a higher f_s)")
+        x[:] = w
+        f[:] = fw
+        np.maximum(scale, np.abs(x), out=scale)
+        self.stats[0] += it
+        self.stats[1] = max(int(self.stats[1]), it)
+
     def _step_python(self, t1: float, h: float, u: np.ndarray, rebuild: bool) -> None:
+        if self._relin:
+            self._step_python_relin(t1, h, u, rebuild)
+            return
         st = self.settings
         rtol, atol, relax = st.rtol, st.atol, st.relax
         half = 0.5 * h
@@ -463,7 +526,7 @@ class TrapezoidStepper:
                 bad = _fast.run_kernel(
                     self._B, self._E, self._P, m.nq, m.n_bellows, nx, t_grid, Ug, X, Fd, i0, i1, self.n,
                     self.x, self.f, self.scale, self._tol, self._max_it, self._every, self._use_kg, self.Hinv,
-                    self._W, self.stats,
+                    self._W, self.stats, self._relin,
                 )  # fmt: skip
                 if bad:
                     raise FloatingPointError(

@@ -72,11 +72,12 @@ WHAT = {
 
 
 def sim_description(hidden: str) -> RobotDescription:
-    """The thesis trunk (one link, 64.4 mm, 17.3 g, 3 bellows), named as simulated."""
+    """The thesis trunk (one link, 64.4 mm, 17.3 g, 3 bellows), named as simulated; hanging down
+    unless GRAVITY mounts it otherwise for ``hidden``."""
     tag = hidden if hidden != "none" else "control"
     return RobotDescription(
         name=f"trunk1_{tag}_SIMULATED",
-        gravity=(0.0, 0.0, 9.81),
+        gravity=GRAVITY.get(hidden, (0.0, 0.0, 9.81)),
         links=(LinkDescription(length=0.0644, mass=0.0173, radius=0.02),),
     )
 
@@ -124,6 +125,20 @@ class _Programme:
         self.t_end += dur
         return self
 
+    def ramp(self, dur: float, p_from: Sequence[float], p_to: Sequence[float]) -> _Programme:
+        """Linear ramp of every bellow from ``p_from`` to ``p_to`` [Pa]."""
+        tt = self._grid(dur)
+        a, b = np.asarray(p_from, float), np.asarray(p_to, float)
+        self.parts.append(a[None, :] + (b - a)[None, :] * (tt / dur)[:, None])
+        self.t_end += dur
+        return self
+
+    def steps(self, dur: float, levels: Sequence[Sequence[float]]) -> _Programme:
+        """Holds of ``dur`` [s] at each pressure vector of ``levels`` in turn (a fast step train)."""
+        for p in levels:
+            self.hold(dur, p)
+        return self
+
     def chirp(self, dur: float, bellow: int, amp: float, f0: float, f1: float) -> _Programme:
         """Chirp on one bellow: amp (1 - cos(phase)) / 2, frequency f0 -> f1 [Hz]."""
         tt = self._grid(dur)
@@ -147,33 +162,122 @@ class _Programme:
         return t, out
 
 
-def programme(kind: str, duration: float = 30.0) -> tuple[np.ndarray, np.ndarray]:
-    """Pressure programme "train" or "val" (different inputs), scaled to ``duration`` [s].
+DESIGN: dict[str, str] = {
+    "actuator_lag": "dynamic",
+    "radial_asymmetry": "heading",
+    "tip_payload": "payload",
+    "coulomb_friction": "slow",
+}
+"""Experiment design (input programme) of the bags of an effect; the others use "standard"."""
 
+DESIGNS = ("standard", "dynamic", "heading", "payload", "slow")
+
+GRAVITY: dict[str, tuple[float, float, float]] = {"tip_payload": (9.81, 0.0, 0.0)}
+"""Mounting of the simulated robot per hidden effect (gravity in soft_base); default hanging down."""
+
+
+def programme(kind: str, duration: float = 30.0, design: str = "standard") -> tuple[np.ndarray, np.ndarray]:
+    """Pressure programme "train" or "val" (different inputs) of a ``design``, scaled to ``duration`` [s].
+
+    standard (every effect without its own design):
     train: rest; step bellow 1 (30 kPa), release into free oscillation; step bellow 2; heading
     sweep (growing, 0.4 Hz); chirp on bellow 3 (0.3 -> 3 Hz); elongation step (all 20 kPa).
     val: rest; step bellow 3 (35 kPa), release; bellows 1+2; reverse sweep (0.3 Hz, larger);
     chirp on bellow 1 (0.2 -> 2.5 Hz); vacuum elongation step (-10 kPa).
 
+    dynamic (actuator_lag): fast step trains (0.5-0.8 s holds: every step and release rings the
+    bending mode, which a damping that mimics the lag would kill), chirps through the bending
+    resonance (up to 6-7 Hz), elongation steps up to 35-40 kPa and vacuum -15 kPa.
+
+    heading (radial_asymmetry): full heading sweeps at constant large bending (pa 40-45 kPa, the
+    sum of the pressures and so the elongation constant: a heading-dependent stiffness shows as a
+    bending angle modulated at 3x the heading rate), single-bellow steps, elongation steps.
+
+    payload (tip_payload, robot mounted horizontally, see GRAVITY): large single-bellow bends
+    (40-45 kPa) against, along and across gravity with releases into free oscillation, heading
+    sweeps at large bending (the payload's gravity torque changes with the pose), elongation steps.
+
+    slow (coulomb_friction): slow ramps up and down (hysteresis), holds after the ramps (stick
+    phases), small-amplitude ramps (inside the stick band), elongation ramps.
+
     Returns (t (T,) [s] at 1 kHz, pressures (T, 3) [Pa]).
     """
+    if kind not in ("train", "val"):
+        raise ValueError(f"kind: got {kind!r}, expected 'train' or 'val'")
+    if design not in DESIGNS:
+        raise ValueError(f"design: got {design!r}, expected one of {DESIGNS}")
     s = duration / 30.0
     k = 1000.0
+    z = [0.0, 0.0, 0.0]
     pr = _Programme()
-    if kind == "train":
+    if design == "standard" and kind == "train":
         pr.hold(1.0 * s, [0, 0, 0]).hold(3.0 * s, [30 * k, 0, 0]).hold(2.0 * s, [0, 0, 0])
         pr.hold(3.0 * s, [0, 25 * k, 0]).hold(1.5 * s, [0, 0, 0])
         pr.sweep(8.0 * s, 5 * k, 30 * k, 0.4 / s, 1.0, 0.15 / s).hold(1.5 * s, [0, 0, 0])
         pr.chirp(5.0 * s, 2, 25 * k, 0.3 / s, 3.0 / s)
         pr.hold(3.0 * s, [20 * k] * 3).hold(2.0 * s, [0, 0, 0])
-    elif kind == "val":
+    elif design == "standard":
         pr.hold(1.0 * s, [0, 0, 0]).hold(3.0 * s, [0, 0, 35 * k]).hold(2.0 * s, [0, 0, 0])
         pr.hold(3.0 * s, [20 * k, 20 * k, 0]).hold(1.5 * s, [0, 0, 0])
         pr.sweep(8.0 * s, 3 * k, 35 * k, 0.3 / s, -1.0, 0.2 / s).hold(1.5 * s, [0, 0, 0])
         pr.chirp(5.0 * s, 0, 20 * k, 0.2 / s, 2.5 / s)
         pr.hold(3.0 * s, [-10 * k] * 3).hold(2.0 * s, [0, 0, 0])
+    elif design == "dynamic" and kind == "train":
+        pr.hold(0.5 * s, z)
+        pr.steps(0.5 * s, [[30 * k, 0, 0], z, [0, 30 * k, 0], z, [0, 0, 30 * k], z, [25 * k, 25 * k, 0], z,
+                           [0, 25 * k, 25 * k], z, [35 * k, 0, 0], [0, 35 * k, 0], [0, 0, 35 * k], z])
+        pr.chirp(6.0 * s, 0, 20 * k, 1.0 / s, 12.0 / s).hold(0.5 * s, z)
+        pr.hold(1.5 * s, [35 * k] * 3).hold(1.5 * s, z).hold(1.5 * s, [-15 * k] * 3).hold(1.0 * s, z)
+        pr.steps(0.4 * s, [[20 * k, 0, 0], [40 * k, 0, 0], z, [0, 0, 20 * k], [0, 0, 40 * k], z,
+                           [20 * k, 0, 20 * k], z, [0, 30 * k, 0], [15 * k] * 3, z, z])
+        pr.chirp(4.7 * s, 2, 15 * k, 2.0 / s, 12.0 / s).hold(1.0 * s, z)
+    elif design == "dynamic":
+        pr.hold(0.5 * s, z)
+        pr.steps(0.6 * s, [[0, 0, 35 * k], z, [30 * k, 0, 0], z, [0, 25 * k, 25 * k], z, [0, 40 * k, 0], z,
+                           [20 * k, 0, 20 * k], z])
+        pr.chirp(6.0 * s, 1, 18 * k, 0.8 / s, 11.0 / s).hold(0.5 * s, z)
+        pr.hold(1.5 * s, [40 * k] * 3).hold(1.5 * s, z).hold(1.5 * s, [-15 * k] * 3).hold(1.0 * s, z)
+        pr.steps(0.45 * s, [[0, 20 * k, 0], [0, 40 * k, 0], z, [35 * k, 0, 0], [15 * k, 0, 0], z,
+                            [0, 0, 30 * k], [25 * k, 25 * k, 0], z, z])
+        pr.chirp(5.0 * s, 0, 15 * k, 1.5 / s, 10.0 / s).hold(2.0 * s, z)
+    elif design == "heading" and kind == "train":
+        pr.hold(1.0 * s, z).hold(2.0 * s, [35 * k, 0, 0]).hold(1.5 * s, z)
+        pr.sweep(9.0 * s, 0.0, 40 * k, 0.25 / s, 1.0, 1.0 / s).hold(1.5 * s, z)
+        pr.sweep(7.0 * s, 5 * k, 25 * k, 0.35 / s, -1.0, 1.0 / s).hold(1.0 * s, z)
+        pr.hold(2.5 * s, [35 * k] * 3).hold(1.5 * s, z).hold(1.5 * s, [-15 * k] * 3).hold(1.5 * s, z)
+    elif design == "heading":
+        pr.hold(1.0 * s, z).hold(2.0 * s, [0, 30 * k, 0]).hold(1.5 * s, z)
+        pr.sweep(9.0 * s, 0.0, 45 * k, 0.2 / s, -1.0, 1.0 / s).hold(1.5 * s, z)
+        pr.sweep(6.0 * s, 3 * k, 30 * k, 0.3 / s, 1.0, 1.0 / s).hold(1.0 * s, z)
+        pr.hold(2.5 * s, [40 * k] * 3).hold(1.5 * s, z).hold(2.0 * s, [-15 * k] * 3).hold(2.0 * s, z)
+    elif design == "payload" and kind == "train":
+        pr.hold(1.0 * s, z)
+        for p in ([40 * k, 0, 0], [0, 40 * k, 0], [0, 0, 40 * k]):
+            pr.hold(2.5 * s, p).hold(2.0 * s, z)
+        pr.sweep(8.0 * s, 0.0, 40 * k, 0.25 / s, 1.0, 1.0 / s).hold(1.5 * s, z)
+        pr.hold(2.5 * s, [35 * k] * 3).hold(1.5 * s, z).hold(1.0 * s, [20 * k, 20 * k, 0]).hold(1.0 * s, z)
+    elif design == "payload":
+        pr.hold(1.0 * s, z)
+        for p in ([0, 0, 35 * k], [30 * k, 30 * k, 0], [45 * k, 0, 0]):
+            pr.hold(2.5 * s, p).hold(2.0 * s, z)
+        pr.sweep(8.0 * s, 0.0, 45 * k, 0.2 / s, -1.0, 1.0 / s).hold(1.5 * s, z)
+        pr.hold(2.5 * s, [40 * k] * 3).hold(1.5 * s, z).hold(1.0 * s, [0, 25 * k, 25 * k]).hold(1.0 * s, z)
+    elif design == "slow" and kind == "train":
+        b1, b2 = [30 * k, 0, 0], [0, 30 * k, 0]
+        pr.hold(1.0 * s, z).ramp(3.0 * s, z, b1).hold(1.5 * s, b1).ramp(3.0 * s, b1, z).hold(1.5 * s, z)
+        pr.ramp(1.0 * s, z, [8 * k, 0, 0]).ramp(1.0 * s, [8 * k, 0, 0], z)
+        pr.ramp(1.0 * s, z, [0, 8 * k, 0]).ramp(1.0 * s, [0, 8 * k, 0], z).hold(1.0 * s, z)
+        pr.ramp(2.5 * s, z, [25 * k] * 3).hold(1.5 * s, [25 * k] * 3).ramp(2.5 * s, [25 * k] * 3, z)
+        pr.hold(1.0 * s, z).ramp(2.0 * s, z, b2).hold(1.0 * s, b2).ramp(1.0 * s, b2, [0, 15 * k, 0])
+        pr.hold(1.0 * s, [0, 15 * k, 0]).ramp(1.5 * s, [0, 15 * k, 0], z).hold(1.5 * s, z)
     else:
-        raise ValueError(f"kind: got {kind!r}, expected 'train' or 'val'")
+        b3, b12 = [0, 0, 35 * k], [20 * k, 20 * k, 0]
+        pr.hold(1.0 * s, z).ramp(3.0 * s, z, b3).hold(1.5 * s, b3).ramp(3.0 * s, b3, z).hold(1.5 * s, z)
+        pr.ramp(1.0 * s, z, [0, 0, 10 * k]).ramp(1.0 * s, [0, 0, 10 * k], z)
+        pr.ramp(1.0 * s, z, [10 * k, 0, 0]).ramp(1.0 * s, [10 * k, 0, 0], z).hold(1.0 * s, z)
+        pr.ramp(2.5 * s, z, [30 * k] * 3).hold(1.5 * s, [30 * k] * 3).ramp(2.5 * s, [30 * k] * 3, z)
+        pr.hold(1.0 * s, z).ramp(2.0 * s, z, b12).hold(1.0 * s, b12).ramp(1.0 * s, b12, [10 * k, 10 * k, 0])
+        pr.hold(1.0 * s, [10 * k, 10 * k, 0]).ramp(1.5 * s, [10 * k, 10 * k, 0], z).hold(1.5 * s, z)
     return pr.signal()
 
 
@@ -197,7 +301,7 @@ def simulate_truth(
 
     desc = sim_description(hidden)
     model = build_model(desc, true_effects(hidden))
-    t_fine, U_fine = programme(kind, duration)
+    t_fine, U_fine = programme(kind, duration, DESIGN.get(hidden, "standard"))
     t = np.arange(int(round(duration * rate))) / rate
     U_true = np.stack([np.interp(t, t_fine, U_fine[:, b]) for b in range(3)], axis=1)
     q0 = static_q(model, U_true[0])

@@ -152,6 +152,11 @@ class ComplementaryFilter:
                 weights=w,
                 iterations=cfg.ik_iterations,
             )
+            if not first and t < t_eff:
+                # a late measurement (a camera frame processed after newer IMU steps): carry it forward
+                # to the filter's time with the estimated rate (at most 0.2 s), instead of fusing a
+                # lagging configuration as the current one
+                q_dyn = q_dyn + self.qd * min(t_eff - t, 0.2)
             if q_qs is not None:
                 tau = np.tile(
                     np.array([cfg.time_constant[0], cfg.time_constant[1], cfg.time_constant[1]]),

@@ -256,8 +256,11 @@ class Pipeline:
         else:
             status, level = f"fused {'+'.join(avail)}", 0
         f = self.filter
+        # the filter's time: a frame older than the last step is fused into the current state (the filter
+        # never steps back), so the estimate is stamped with the filter's time, never earlier
+        t_est = t if f.t is None else max(t, float(f.t))
         return Estimate(
-            t, f.q.copy(), f.qd.copy(), f.tip_position(), out_used, tuple(missing), status, level, frame
+            t_est, f.q.copy(), f.qd.copy(), f.tip_position(), out_used, tuple(missing), status, level, frame
         )
 
     # ---------------------------------------------------------------- steps

@@ -180,6 +180,54 @@ def frozen_array(x: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
 
 CODE_GRAVITY, CODE_ELASTIC, CODE_RADIAL, CODE_DAMPING = 1, 2, 3, 4
 CODE_ACTUATION, CODE_CREEP, CODE_PAYLOAD, CODE_LAG = 5, 6, 7, 8
+# generic forms any effect (also a user's) may return from compiled_params to run compiled
+CODE_LINEAR, CODE_TIP_WRENCH = 9, 10
+
+
+def compiled_linear(
+    K: np.ndarray, D: np.ndarray | None = None, f0: np.ndarray | None = None
+) -> tuple[int, np.ndarray]:
+    """``compiled_params`` of a constant-coefficient force ``F = f0 - K q - D qd`` (K, D (nq, nq), f0 (nq,)).
+
+    The effect's ``force`` must compute the same (its ``force_jacobians`` are (K, D))."""
+    K = np.asarray(K, dtype=float)
+    nq = K.shape[0]
+    D = np.zeros((nq, nq)) if D is None else np.asarray(D, dtype=float)
+    f0 = np.zeros(nq) if f0 is None else np.asarray(f0, dtype=float).ravel()
+    if K.shape != (nq, nq) or D.shape != (nq, nq) or f0.shape != (nq,):
+        raise ValueError(
+            f"compiled_linear: got K {K.shape}, D {D.shape}, f0 {f0.shape}, "
+            "expected (nq, nq), (nq, nq), (nq,)"
+        )
+    return CODE_LINEAR, np.concatenate([K.ravel(), D.ravel(), f0])
+
+
+def compiled_tip_wrench(
+    moment: np.ndarray, force: np.ndarray, t_tab: np.ndarray, s_tab: np.ndarray, follower: bool = False
+) -> tuple[int, np.ndarray]:
+    """``compiled_params`` of a tip wrench ``F = J_tip^T (s(t) w_body)`` (no stiffness in the Newton matrix).
+
+    moment, force (3,) [N m, N] in ``soft_base`` (a dead load, ``w_body = (R^T m, R^T f)``) or,
+    with ``follower``, in the tip frame; s(t) = ``np.interp(t, t_tab, s_tab)`` (constant outside).
+    The effect's ``force`` must compute the same (``tip_wrench_force``)."""
+    t_tab = np.asarray(t_tab, dtype=float).ravel()
+    s_tab = np.asarray(s_tab, dtype=float).ravel()
+    if t_tab.size < 1 or t_tab.shape != s_tab.shape or np.any(np.diff(t_tab) <= 0):
+        raise ValueError("compiled_tip_wrench: got bad t_tab/s_tab, expected equal lengths, increasing times")
+    w = np.concatenate([np.asarray(moment, dtype=float).ravel(), np.asarray(force, dtype=float).ravel()])
+    head = np.array([1.0 if follower else 0.0, *w, float(t_tab.size)])
+    return CODE_TIP_WRENCH, np.concatenate([head, t_tab, s_tab])
+
+
+def tip_wrench_force(ctx: EvalContext, moment, force, t_tab, s_tab, follower: bool = False) -> np.ndarray:
+    """Python form of ``compiled_tip_wrench``: ``J_tip^T (s(t) w_body)``, (nq,)."""
+    s = float(np.interp(ctx.t, t_tab, s_tab))
+    m = np.asarray(moment, dtype=float)
+    f = np.asarray(force, dtype=float)
+    if not follower:
+        R = ctx.ws.g_tip[:3, :3]
+        m, f = R.T @ m, R.T @ f
+    return s * (ctx.ws.J_tip[:3].T @ m + ctx.ws.J_tip[3:].T @ f)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -116,6 +116,43 @@ class HyperelasticStiffening(EffectBase):
         """a1, a2, a4, a5 of every link."""
         return np.tile([True, True, False, True, True, False], self.alpha.shape[0])
 
+    def start_grid(self, q: np.ndarray) -> list[np.ndarray]:
+        """Start values of the nonlinear rates a3, a6 for identification (``identify.fit``).
+
+        a1, a2, a4, a5 enter the force linearly and are re-estimated for each grid point by the
+        equation error; a3, a6 do not, and a fit started far from them hardly moves them (the
+        energy is flat in a rate while its a2, a5 are small). The grid spreads the saturation
+        point over the measured strain range: a3 |eps| and a6 |beta| at the 95th percentile of
+        the measurements in {0.3, 0.8, 1.6, 3.2}, the same for every link.
+
+        Args:
+            q: (T, nq) measured configurations (NaN where not measured).
+
+        Returns full theta vectors (linear entries as they are).
+        """
+        q = np.asarray(q, dtype=float)
+        n = self.alpha.shape[0]
+        eps_typ = np.ones(n)
+        beta_typ = np.ones(n)
+        for i in range(n):
+            e = np.abs(q[:, 3 * i])
+            e = e[np.isfinite(e)]
+            if e.size > 10 and np.percentile(e, 95) > 1e-6:
+                eps_typ[i] = float(np.percentile(e, 95))
+            k = np.hypot(q[:, 3 * i + 1], q[:, 3 * i + 2]) * float(self.lengths[i])
+            k = k[np.isfinite(k)]
+            if k.size > 10 and np.percentile(k, 95) > 1e-6:
+                beta_typ[i] = float(np.percentile(k, 95))
+        grid = []
+        levels = (0.3, 0.8, 1.6, 3.2)
+        for ye in levels:
+            for yb in levels:
+                a = np.array(self.alpha, dtype=float)
+                a[:, 2] = np.clip(ye / eps_typ, 1e-3, 1e3)
+                a[:, 5] = np.clip(yb / beta_typ, 1e-3, 1e3)
+                grid.append(a.ravel())
+        return grid
+
     def compiled_params(self) -> tuple[int, np.ndarray]:
         """Fast path: alpha (N, 6), flattened."""
         return CODE_ELASTIC, np.asarray(self.alpha, dtype=float).ravel()
