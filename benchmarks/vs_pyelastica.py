@@ -81,6 +81,7 @@ T_RAMP = 0.5
 # (gravity release, a fast swing); both are well below the PCC-PyElastica difference.
 PCC_SETTINGS = {"end_moment": ("magnus4", 2, 25.0), "gravity_release": ("magnus4", 1, 100.0)}
 PCC_FINE = ("magnus4", 64, 2000.0)
+PCC_FORMER = ("magnus4", 8, 200.0)  # the settings of the first version of this benchmark, for reference
 PCC_REPEAT = 5  # PCC runs take ~1 ms: its CPU time is the median of this many runs
 # PyElastica dt = DT_FACTOR dx / sqrt(E / rho): its largest stable step (dt = dx / c, the CFL
 # limit of the axial wave, blew up in both cases; 0.99 ran stable and within 0.16 % of L of 0.5)
@@ -341,6 +342,7 @@ def compare(case: str, gravity: float, moment: float, kx0: float, T: float) -> d
     settings = PCC_SETTINGS[case]
     tip_p, wall_p, info_p = run_pcc(gravity, moment, kx0, T, t_out, settings=settings, repeat=PCC_REPEAT)
     tip_f, _, _ = run_pcc(gravity, moment, kx0, T, t_out, settings=PCC_FINE)
+    _, wall_former, _ = run_pcc(gravity, moment, kx0, T, t_out, settings=PCC_FORMER, repeat=PCC_REPEAT)
     tip_c, _, _ = run_pcc(gravity, moment, kx0, T, t_out, "linear_elasticity", settings=settings)
     tip_e, wall_e, dt_e = run_elastica(gravity, moment, kx0, T, t_out)
     d = np.linalg.norm(tip_p - tip_e, axis=1) / L * 100.0
@@ -377,6 +379,13 @@ def compare(case: str, gravity: float, moment: float, kx0: float, T: float) -> d
         },
         "pcc_cpu_s": wall_p,
         "pcc_cpu_repeats": PCC_REPEAT,
+        "pcc_cpu_s_former_settings": {
+            "scheme": PCC_FORMER[0],
+            "Ns": PCC_FORMER[1],
+            "fs_hz": PCC_FORMER[2],
+            "cpu_s": wall_former,
+            "speedup": wall_e / wall_former,
+        },  # fmt: skip
         "pyelastica_cpu_s": wall_e,
         "speedup": wall_e / wall_p,
         "pyelastica_dt_s": dt_e,
@@ -520,7 +529,8 @@ def main(argv: list[str] | None = None) -> int:
     for c in cases:
         se, fe = c["pcc_self_error_vs_fine"], c["pcc_fine_vs_pyelastica"]
         lines.append(
-            f"| {c['case']} | {se['final_percent_L']:.4f} / {se['rms_percent_L']:.3f} / {se['max_percent_L']:.3f} "
+            f"| {c['case']} | {se['final_percent_L']:.4f} / {se['rms_percent_L']:.3f} "
+            f"/ {se['max_percent_L']:.3f} "
             f"| {fe['final_percent_L']:.3f} / {fe['rms_percent_L']:.3f} / {fe['max_percent_L']:.3f} |"
         )
     lines += [
@@ -528,7 +538,15 @@ def main(argv: list[str] | None = None) -> int:
         f"PyElastica: 40 elements, PositionVerlet at its largest stable step dt = {DT_FACTOR} dx / "
         "sqrt(E / rho) (dt = dx / c diverged in both cases, `--dt-scan`), one run each. PCC: the "
         "compiled path (the benchmark's `rod_elasticity` and `end_moment` return the fast path's "
-        f"generic linear and tip-wrench forms), CPU time the median of {PCC_REPEAT} runs.",
+        f"generic linear and tip-wrench forms), CPU time the median of {PCC_REPEAT} runs. At the "
+        f"benchmark's former PCC settings ({PCC_FORMER[0]}, N_s {PCC_FORMER[1]}, {PCC_FORMER[2]:g} Hz) "
+        "the compiled PCC takes "
+        + ", ".join(
+            f"{c['case']} {c['pcc_cpu_s_former_settings']['cpu_s'] * 1e3:.2f} ms "
+            f"({c['pcc_cpu_s_former_settings']['speedup']:.0f}x)"
+            for c in cases
+        )
+        + ".",
         "",
         f"End moment, static tip vs the exact circle {np.round(em['exact_circle_tip_mm'], 2).tolist()} mm: "
         f"PCC {em['pcc_vs_exact_circle_percent_L']:.2f} % of L with the rod's energy, "

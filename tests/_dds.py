@@ -5,6 +5,7 @@ Import from the tests (``import _dds``); also runnable as a script for the child
     python tests/_dds.py pattern N PERIOD_S          # publish N JointStates with a 1:2:3 period pattern
     python tests/_dds.py listen OUT.json DURATION_S TOPIC:TYPE [...]   # record receive/source times
     python tests/_dds.py probe_plant OUT.json        # command latency, bad commands, watchdog
+    python tests/_dds.py stalls OUT.json DURATION_S CPU  # stalls seen by a SCHED_FIFO loop on CPU
 """
 
 from __future__ import annotations
@@ -258,10 +259,37 @@ def _probe_plant(out: str, n_bellows: int = 3) -> None:
     rclpy.try_shutdown()
 
 
+def _stalls(out: str, duration: float, cpu: int, period_ns: int = 500_000, min_ns: int = 500_000) -> None:
+    """Control measurement for timing tests: a SCHED_FIFO loop pinned to ``cpu`` that wakes every
+    ``period_ns`` and writes [[wall_ns, late_ns]] for every wake-up later than ``min_ns`` (stalls of that
+    CPU that no process there avoids: the VM's or the kernel's)."""
+    try:
+        os.sched_setaffinity(0, {cpu})
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(30))
+    except OSError:
+        pass
+    stalls: list[list[int]] = []
+    print("stall probe running", flush=True)
+    target = time.monotonic_ns()
+    end = target + int(duration * 1e9)
+    while target < end:
+        target += period_ns
+        dt = target - time.monotonic_ns()
+        if dt > 0:
+            time.sleep(dt * 1e-9)
+        late = time.monotonic_ns() - target
+        if late > min_ns:
+            stalls.append([time.time_ns() - late, late])
+            target = time.monotonic_ns()
+    Path(out).write_text(json.dumps(stalls))
+
+
 if __name__ == "__main__":
     if sys.argv[1] == "pattern":
         _pattern(int(sys.argv[2]), float(sys.argv[3]))
     elif sys.argv[1] == "listen":
         _listen(sys.argv[2], float(sys.argv[3]), sys.argv[4:])
+    elif sys.argv[1] == "stalls":
+        _stalls(sys.argv[2], float(sys.argv[3]), int(sys.argv[4]))
     elif sys.argv[1] == "probe_plant":
         _probe_plant(sys.argv[2])

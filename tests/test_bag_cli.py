@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import time
@@ -173,6 +174,21 @@ def test_record_then_play_reproduces_messages_and_timing(tmp_path: Path) -> None
             ],
         )
         assert _dds.wait_for(lambda: "listening" in procs.log("listen"), 10)
+        cpus = sorted(os.sched_getaffinity(0))
+        stall_probes = [
+            procs.start(
+                f"stalls{c}",
+                [
+                    _dds.PY,
+                    str(_dds.HERE / "_dds.py"),
+                    "stalls",
+                    str(tmp_path / f"stalls{c}.json"),
+                    "15",
+                    str(c),
+                ],
+            )
+            for c in cpus
+        ]
         play = procs.start(
             "play",
             [
@@ -191,6 +207,8 @@ def test_record_then_play_reproduces_messages_and_timing(tmp_path: Path) -> None
         )
         assert play.wait(30) == 0, procs.log("play")
         assert listen.wait(30) == 0, procs.log("listen")
+        for c, probe in zip(cpus, stall_probes, strict=True):
+            assert probe.wait(30) == 0, procs.log(f"stalls{c}")
     finally:
         procs.stop_all()
 
@@ -215,12 +233,30 @@ def test_record_then_play_reproduces_messages_and_timing(tmp_path: Path) -> None
         "worst_index": int(np.abs(err).argmax()),
         "worst_publish_index": int(np.abs(src_err).argmax()),
     }
+    # Control measurement: a SCHED_FIFO sleep loop on each CPU ran during the playback and logged every
+    # wake-up more than 0.5 ms late. On this VM such stalls (2-9 ms, a few per minute, idle or
+    # not) hit every process, the player included. A message more than 1 ms off must fall in one.
+    stalls = np.array(
+        [s for c in cpus for s in json.loads((tmp_path / f"stalls{c}.json").read_text())], dtype=np.int64
+    ).reshape(-1, 2)
+    late_idx = np.flatnonzero(np.abs(err) > 1.0)
+    unexplained = []
+    for i in late_idx:
+        t_due = recv_t[i] - int(err[i] * 1e6)  # wall time the message was due [ns]
+        hit = (stalls[:, 0] <= recv_t[i] + 1_000_000) & (stalls[:, 0] + stalls[:, 1] >= t_due - 1_000_000)
+        if not hit.any():
+            unexplained.append((int(i), round(float(err[i]), 3)))
+    stats.update(
+        late_over_1ms=int(late_idx.size),
+        unexplained_over_1ms=unexplained,
+        probe_stalls=int(len(stalls)),
+        probe_stall_max_ms=float(stalls[:, 1].max() * 1e-6) if len(stalls) else 0.0,
+    )
     (tmp_path / "timing.json").write_text(json.dumps(stats))
     print("replay timing error vs bag:", stats)
     assert stats["median_abs_ms"] < 0.3, stats
     assert stats["p95_ms"] < 1.0, stats
-    # rare stalls of the VM scheduler (measured up to ~3-8 ms, also with SCHED_FIFO) are not the player's
-    assert stats["max_ms"] < 15.0, stats
+    assert not unexplained, f"messages more than 1 ms off outside any measured scheduler stall: {stats}"
 
 
 def test_sigkill_leaves_a_readable_bag(tmp_path: Path) -> None:

@@ -96,10 +96,26 @@ class PbacNode(Node):
         self.law = build_controller(model, self.p)
         self.names = model.description.joint_names()
         self.safety = SafetyMonitor(model.n_bellows, self.p.state_timeout)
+        self._warm_up()
         self.get_logger().info(
             f"law {self.p.law}: {model.nq} joints, {model.n_bellows} bellows, "
             f"estimating {self.law.param_names() if self.p.law == 'pbac' else 'nothing'} "
             f"at {self.p.rate_hz:g} Hz")
+
+    def _warm_up(self) -> None:
+        """One law evaluation before the loop runs, then the estimates are reset.
+
+        The first call compiles or loads the numba kernels of the model (seconds when the cache is cold);
+        inside the loop it would stall the timer beyond ``state_timeout``.
+        """
+        nq = self.model.nq
+        q = np.tile([0.01, 5.0, -3.0], nq // 3)[:nq]
+        c0 = time.perf_counter()
+        try:
+            self.law.step(0.0, q, np.zeros(nq), SetPoint(q).sample(0.0), 1.0 / self.p.rate_hz)
+        finally:
+            self.law.reset()
+        self.get_logger().info(f"warm-up: first law evaluation {1e3 * (time.perf_counter() - c0):.0f} ms")
 
     def _on_description(self, msg: String) -> None:
         if self.law is not None:

@@ -1365,6 +1365,7 @@ def _fit_candidate(args: tuple, n_workers: int = 1) -> dict[str, Any]:
         )
         red = ev["heldout_reduction"]
         ev["fit_warnings"] = best.warnings
+        ev["simulations"] = int(best.n_sims)
         eff = model_effect_params(best.model)
         ev["stage"] = {
             "pre": "candidate parameters only",
@@ -1402,18 +1403,40 @@ def _fit_candidate(args: tuple, n_workers: int = 1) -> dict[str, Any]:
         }
 
 
+def _job_cost(job: tuple) -> float:
+    """Rough relative cost of a candidate job: parameters x (20 on the Python path, else 1)."""
+    name, base_spec, stage = job[0], job[1], job[-2]
+    try:
+        from . import fast
+        from .identify import with_effect
+
+        m = with_effect(model_from_spec(base_spec), name)
+        slow = fast.pack(m) is None
+        n_p = sum(int(np.asarray(e.theta()).size) for e in m.effects.values())
+    except Exception:  # noqa: BLE001 - an estimate only
+        slow, n_p = False, 1
+    return (20.0 if slow else 1.0) * (n_p + 1) * (1.0 if stage == "pre" else 3.0)
+
+
 def _run_jobs(
     jobs: list[tuple], n_workers: int, progress: ProgressFn, f0: float, df: float
 ) -> list[dict[str, Any]]:
     """Run candidate jobs on a process pool (or serially); results in job order."""
-    from concurrent.futures import ProcessPoolExecutor
+    from concurrent.futures import ProcessPoolExecutor, as_completed
 
     out: list[dict[str, Any]] = []
     if n_workers > 1 and len(jobs) > 1:
+        # longest first (a candidate without a compiled fast path simulates many times slower),
+        # so that the long jobs do not start last while the other workers are idle
+        order = sorted(range(len(jobs)), key=lambda i: -_job_cost(jobs[i]))
+        done: dict[int, dict[str, Any]] = {}
         with ProcessPoolExecutor(max_workers=min(n_workers, len(jobs))) as ex:
-            for r in ex.map(_fit_candidate, jobs):
-                out.append(r)
-                progress(f"candidate {r['effect']}", f0 + df * len(out) / len(jobs))
+            futs = {ex.submit(_fit_candidate, jobs[i]): i for i in order}
+            for fu in as_completed(futs):
+                r = fu.result()
+                done[futs[fu]] = r
+                progress(f"candidate {r['effect']}", f0 + df * len(done) / len(jobs))
+        out = [done[i] for i in range(len(jobs))]
     else:
         # a single job (the refined leader): its finite-difference Jacobian uses the processes instead
         for j in jobs:

@@ -7,7 +7,10 @@ arrays: every library effect exports ``compiled_params() -> (code, params (k,))`
 An effect without ``compiled_params`` (a user's new effect, ``coulomb_friction``) or returning
 None makes ``pack`` return None: the model then runs on the Python path (``model.evaluate``),
 with the same results. The kernels reproduce ``model.evaluate`` and ``model.newton_jacobian``
-to round-off (checked by ``test/test_fast.py``).
+to round-off (checked by ``test/test_fast.py``). Two trapezoid steps: ``step_relinearized``
+(default, ``TimeSettings.newton = "relinearized"``: the Newton matrix at every iterate, solved by
+the velocity Schur complement of ``_newton_solve``) and ``step_kernel`` (``"frozen"``: the seed's
+matrix at the step's start, inverted once).
 
 Codes and parameter layouts (N links, nq = 3 N, nb bellows):
 
@@ -87,6 +90,31 @@ def pack(model: Any) -> Packed | None:
     E = np.array(rows, dtype=np.int64).reshape(-1, 4)
     P = np.concatenate(parts) if parts else np.zeros(0)
     return Packed(model, E, P)
+
+
+def pack_partial(model: Any) -> tuple[Packed | None, list[str]]:
+    """The dynamics effects of ``model`` that have ``compiled_params`` packed (for their K, D by
+    ``_stiffness_damping`` on the Python path), and the names of the others (None if none packs)."""
+    rows = []
+    parts = []
+    others = []
+    off = 0
+    for n, e in model.all_effects():
+        if e.kind != "dynamics":
+            continue
+        fn = getattr(e, "compiled_params", None)
+        cp = fn() if fn is not None else None
+        if cp is None:
+            others.append(n)
+            continue
+        code, arr = cp
+        arr = np.ascontiguousarray(arr, dtype=float).ravel()
+        rows.append((int(code), off, arr.size, -1))
+        parts.append(arr)
+        off += arr.size
+    if not rows:
+        return None, others
+    return Packed(model, np.array(rows, dtype=np.int64).reshape(-1, 4), np.concatenate(parts)), others
 
 
 class FastBuffers:
@@ -822,4 +850,13 @@ def buffers_tuple(ws: Any, fb: FastBuffers, J: np.ndarray) -> tuple:
     )  # fmt: skip
 
 
-__all__ = ["pack", "Packed", "FastBuffers", "step_kernel", "step_relinearized", "run_kernel", "buffers_tuple"]
+__all__ = [
+    "pack",
+    "pack_partial",
+    "Packed",
+    "FastBuffers",
+    "step_kernel",
+    "step_relinearized",
+    "run_kernel",
+    "buffers_tuple",
+]

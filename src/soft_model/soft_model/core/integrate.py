@@ -6,11 +6,16 @@ Trapezoidal rule (seed eq. 3.66) on the full state x = (q, qd, z):
 
 solved by the Newton iteration of eq. 3.67-3.68 with the approximate Hessian of eq. 3.69-3.70,
 ``H = I - h/2 J``, J from ``model.newton_jacobian`` (M, K, D of the effects, plus the extra-state
-blocks), built once per step at x_i and inverted once. The first iterate
-``w_1 = x_i + H^-1 h f_i`` is the linearly implicit (Rosenbrock-Euler) predictor; iterations stop
-when every component of the residual e(w) satisfies |e_k| <= atol + rtol max(|w_k|, max_t |x_k|).
-When an iteration contracts the scaled residual by less than 4x, H is rebuilt once at the current
-iterate.
+blocks). By default (``TimeSettings.newton = "relinearized"``) every correction uses H at the
+current iterate (M, C of its own sweep, the effects' K, D there; on the compiled path solved
+through the velocity Schur complement, an nq x nq LU, no extra sweep): the stiff modes that the
+trapezoid leaves ringing at the Nyquist rate make a matrix built at x_i a poor model at x_{i+1}
+(docs/ARCHITECTURE.md, speed of the trapezoid). With ``newton="frozen"`` (the seed's) H is built
+once per step at x_i and inverted once, and rebuilt once at the current iterate when an
+iteration contracts the scaled residual by less than 4x. The first iterate
+``w_1 = x_i + H(x_i)^-1 h f_i`` is the linearly implicit (Rosenbrock-Euler) predictor; iterations
+stop when every component of the residual e(w) satisfies
+|e_k| <= atol + rtol max(|w_k|, max_t |x_k|).
 
 Outputs at arbitrary times ``t_out`` come from cubic Hermite interpolation between steps using
 the stored derivatives (no extra model evaluations). The reference integrator is scipy's
@@ -280,7 +285,9 @@ class TrapezoidStepper:
     ``model_monitor`` nodes step it on demand with the latest pressures. A step from (t, x) to
     t + dt solves ``w = x + dt/2 (f(t, x, u_now) + f(t + dt, w, u_next))`` by Newton's method
     with the approximate Hessian ``H = I - dt/2 J`` (J from ``model.newton_jacobian``, plus the
-    gravity stiffness if ``settings.gravity_stiffness``), rebuilt every ``settings.jacobian_every``
+    gravity stiffness if ``settings.gravity_stiffness``): with ``settings.newton ==
+    "relinearized"`` (default) at every iterate (the gravity stiffness rebuilt every
+    ``jacobian_every`` steps), with ``"frozen"`` rebuilt every ``settings.jacobian_every``
     steps at the current state and once more within a step whose iteration contracts by less
     than 4x; the first iterate is the linearly implicit predictor ``w = x + H^-1 dt f``. f at
     (t, x) is the one of the previous step's end (or of ``reset``), so u_now is the u_next of the
@@ -336,6 +343,16 @@ class TrapezoidStepper:
                 f"(effects: {', '.join(model.names)})"
             )
         self.fast = packed is not None
+        self._hyb = None
+        if not self.fast and self._relin:
+            sub, others = _fast.pack_partial(model)
+            if sub is not None:
+                sl = model.state_slices
+                py_dyn = [(e, sl.get(n, slice(0, 0))) for n, e in model.all_effects()
+                          if e.kind == "dynamics" and n in others]  # fmt: skip
+                nq = model.nq
+                self._hyb = (sub, py_dyn, np.zeros((nq, nq)), np.zeros((nq, nq)), np.zeros((nq, nq)),
+                             np.zeros(nq), np.zeros(nq))  # fmt: skip
         if packed is not None:
             fb = _fast.FastBuffers(model.nq, model.n_bellows, nx)
             self._W = _fast.buffers_tuple(self.ws, fb, self.J)
@@ -412,10 +429,69 @@ class TrapezoidStepper:
         self.n += 1
         return self.x
 
+    def _python_jacobian(self) -> np.ndarray:
+        """``model.newton_jacobian`` at the last evaluated state (with the gravity stiffness of the
+        last rebuild if ``gravity_stiffness``), into self.J; the K, D of the effects that have
+        ``compiled_params`` come from the compiled kernel (same values), the others' from their
+        ``force_jacobians`` (Python path of ``newton="relinearized"``, called every iterate)."""
+        if self._hyb is None:
+            return newton_jacobian(self.model, self.ws, self.J, self._Kg if self._use_kg else None)
+        m, ws = self.model, self.ws
+        nq, nx = m.nq, m.nx
+        packed, py_dyn, K, D, Kt, tmp, q2 = self._hyb
+        d = ws.dyn
+        if packed is not None:
+            _fast._stiffness_damping(
+                m.body.lengths, packed.E, packed.P, nq, ws.x, d.C, d.J_tip, d.Jd_tip, K, D, Kt, tmp, q2,
+                self._use_kg, self._Kg,
+            )  # fmt: skip
+        else:
+            K[:] = self._Kg if self._use_kg else 0.0
+            D[:] = d.C
+        ctx = ws.ctx
+        x = ws.x
+        for e, s in py_dyn:
+            ctx.z = x[s]
+            Ke, De = e.force_jacobians(ctx)
+            K += Ke
+            D += De
+        J = self.J
+        J[:] = 0.0
+        Fz = None
+        G = None
+        for e, s in ws._dyn:
+            ctx.z = x[s]
+            fs = e.force_state_jacobian(ctx)
+            if fs is not None:
+                Fz = np.zeros((nq, nx)) if Fz is None else Fz
+                Fz[:, s] += fs
+            gi = e.input_jacobian(ctx)
+            if gi is not None:
+                G = gi if G is None else G + gi
+        for _inp, s in ws._inputs:
+            if s is not None and G is not None:
+                Fz = np.zeros((nq, nx)) if Fz is None else Fz
+                Fz[:, s] += G
+        Minv = inverse(ws.M_total)
+        J[:nq, nq : 2 * nq] = np.eye(nq)
+        J[nq : 2 * nq, :nq] = -Minv @ K
+        J[nq : 2 * nq, nq : 2 * nq] = -Minv @ D
+        if nx > 2 * nq and Fz is not None:
+            J[nq : 2 * nq, 2 * nq :] = Minv @ Fz[:, 2 * nq :]
+        for e, s in ws._stateful:
+            ctx.z = x[s]
+            jac = e.state_jacobians(ctx)
+            if jac is not None:
+                Aq, Aqd, Az = jac
+                J[s, :nq] = Aq
+                J[s, nq : 2 * nq] = Aqd
+                J[s, s] = Az
+        return J
+
     def _solve_here(self, h: float, e: np.ndarray) -> np.ndarray:
         """(I - h/2 J)^-1 e with J the Newton matrix at the last evaluated state (Python path of
         ``newton="relinearized"``; the gravity stiffness is the one of the last rebuild)."""
-        newton_jacobian(self.model, self.ws, self.J, self._Kg if self._use_kg else None)
+        self._python_jacobian()
         return np.linalg.solve(self._eye - (0.5 * h) * self.J, e)
 
     def _step_python_relin(self, t1: float, h: float, u: np.ndarray, rebuild: bool) -> None:

@@ -27,6 +27,7 @@ rclpy is imported inside ``record`` and ``play`` only: ``info`` and ``reindex`` 
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import json
 import os
@@ -35,6 +36,7 @@ import shutil
 import struct
 import sys
 import time
+from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -341,6 +343,43 @@ def _sleep_until(target_ns: int, spin_ns: int = 150_000) -> None:
             time.sleep(min((dt - spin_ns) * 1e-9, 0.05))
 
 
+class _ReadAhead:
+    """Messages of a bag iterator, read ahead while the player waits for the next message's time.
+
+    Reading a bag decompresses a whole chunk at a time (milliseconds for the default chunk size); done
+    right before a message is due, that would make it late. ``fill`` reads while there is slack.
+    """
+
+    def __init__(self, it: Iterator[Any], depth: int = 2000) -> None:
+        self._it = it
+        self._buf: deque[Any] = deque()
+        self._depth = depth
+        self._done = False
+
+    def fill(self, until_ns: int, margin_ns: int = 2_000_000) -> None:
+        """Read ahead while ``time.monotonic_ns() < until_ns - margin_ns`` and the buffer is not full."""
+        while not self._done and len(self._buf) < self._depth and time.monotonic_ns() < until_ns - margin_ns:
+            try:
+                self._buf.append(next(self._it))
+            except StopIteration:
+                self._done = True
+
+    def __iter__(self) -> _ReadAhead:
+        return self
+
+    def __next__(self) -> Any:
+        if not self._buf:
+            if self._done:
+                raise StopIteration
+            try:
+                return next(self._it)
+            except StopIteration:
+                self._done = True
+                raise
+        return self._buf.popleft()
+
+
+
 def _set_realtime(priority: int, node: Any) -> None:
     """SCHED_FIFO at ``priority`` for this process (needs CAP_SYS_NICE / rtprio limits); warns if refused."""
     try:
@@ -417,14 +456,21 @@ def _play(args: argparse.Namespace) -> int:
                     last[c.id] = bytes(data)
                 for cid, data in last.items():
                     pubs[cid].publish(data)
+            msgs = _ReadAhead(reader.messages(connections=conns, start=t_begin))
+            msgs.fill(time.monotonic_ns() + 50_000_000)  # the first chunk before the clock starts
+            # no garbage collection while playing: a full collection stalls the loop for milliseconds
+            gc.collect()
+            gc.disable()
             wall0 = time.monotonic_ns()
             next_clock = wall0
-            for c, ts, data in reader.messages(connections=conns, start=t_begin):
+            for c, ts, data in msgs:
                 target = wall0 + int((ts - t_begin) / args.rate)
                 while clock_pub is not None and next_clock < target:
+                    msgs.fill(next_clock)
                     _sleep_until(next_clock)
                     publish_clock(t_begin + int((time.monotonic_ns() - wall0) * args.rate))
                     next_clock += clock_period
+                msgs.fill(target)
                 _sleep_until(target)
                 if not rclpy.ok():
                     raise ExternalShutdownException()
@@ -439,6 +485,7 @@ def _play(args: argparse.Namespace) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        gc.enable()
         reader.close()
         node.destroy_node()
         rclpy.try_shutdown()

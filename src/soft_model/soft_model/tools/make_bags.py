@@ -79,6 +79,7 @@ def sim_description(hidden: str) -> RobotDescription:
         name=f"trunk1_{tag}_SIMULATED",
         gravity=GRAVITY.get(hidden, (0.0, 0.0, 9.81)),
         links=(LinkDescription(length=0.0644, mass=0.0173, radius=0.02),),
+        payload_mass=KNOWN_PAYLOAD.get(hidden, 0.0),
     )
 
 
@@ -171,6 +172,9 @@ DESIGN: dict[str, str] = {
 """Experiment design (input programme) of the bags of an effect; the others use "standard"."""
 
 DESIGNS = ("standard", "dynamic", "heading", "payload", "slow")
+
+KNOWN_PAYLOAD: dict[str, float] = {}
+"""Declared (known) tip mass [kg] of the experiment per hidden effect (robot.payload_mass)."""
 
 GRAVITY: dict[str, tuple[float, float, float]] = {"tip_payload": (9.81, 0.0, 0.0)}
 """Mounting of the simulated robot per hidden effect (gravity in soft_base); default hanging down."""
