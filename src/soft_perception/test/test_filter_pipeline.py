@@ -128,8 +128,8 @@ def test_core_does_not_import_rclpy() -> None:
 
 
 def test_late_camera_frame_is_carried_forward_not_fused_as_current() -> None:
-    """A frame processed after newer IMU steps (camera latency in the ROS graph) is moved to the filter's
-    time with the estimated rate; the estimate's time never goes back."""
+    """A frame processed after newer IMU steps (camera latency in the ROS graph) updates the estimate with
+    its innovation against the estimate of its own time; the estimate's time never goes back."""
     rate = np.array([0.0, 20.0, -10.0])  # [1/s, 1/(m s)]: bending fast, as on the eq. 3.61 circle
     q_of = lambda t: np.array([0.02, 5.0, 2.0]) + rate * t  # noqa: E731
 

@@ -1136,6 +1136,7 @@ class RankSettings:
     train_frac: float = 0.6
     n_refine: int = 1
     restart: bool = True
+    broyden: int = 0
 
 
 def candidate_names(model: Any, registry: Mapping[str, Any] | None = None) -> list[str]:
@@ -1333,6 +1334,7 @@ def _fit_candidate(args: tuple, n_workers: int = 1) -> dict[str, Any]:
                     free_effects=(name,),
                     fixed=fixed_names,
                     typical=tuple(typical.items()),
+                    broyden=rs.broyden,
                 ),
             )
         else:
@@ -1347,6 +1349,7 @@ def _fit_candidate(args: tuple, n_workers: int = 1) -> dict[str, Any]:
                     fixed=fixed_names,
                     typical=tuple(typical.items()),
                     n_workers=n_workers,
+                    broyden=rs.broyden,
                 ),
             )
         e1_test, nr1 = heldout_errors(best.model, test, scales_test, rs.f_s)

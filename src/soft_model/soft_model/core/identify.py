@@ -496,6 +496,10 @@ class FitSettings:
             nonlinear parameters, e.g. the tanh rates of ``hyperelastic_stiffening``), try every
             grid point with its free linear parameters re-estimated by the equation error, and
             start the output error from the best one if it simulates better than the start.
+        broyden: between two finite-difference Jacobians (p simulations each), update the
+            Jacobian this many times by Broyden's rank-1 formula along the accepted step (no
+            simulation); 0: a finite-difference Jacobian at every iteration. The evaluation
+            budget is the same, so more iterations fit in it.
     """
 
     f_s: float = 100.0
@@ -516,6 +520,7 @@ class FitSettings:
     n_s_per_link: int | None = 6
     typical: tuple[tuple[str, float], ...] = ()
     start_grid: bool = True
+    broyden: int = 0
 
 
 @dataclass
@@ -1103,8 +1108,22 @@ def fit(
         progress(f"output error: {problem.n_eval} simulations", frac)
         return cache[key]
 
+    last: dict[str, Any] = {"J": None, "n": 0}
+
     def jac(z: np.ndarray) -> np.ndarray:
-        return _jac_fd(problem, executor, z, fun(z), lo, hi)
+        r = fun(z)
+        k = settings.broyden
+        if k > 0 and last["J"] is not None and last["n"] < k:
+            # Broyden rank-1 update along the accepted step (trf asks for J only after one)
+            dz = z - last["z"]
+            nz = float(dz @ dz)
+            if nz > 0.0:
+                J = last["J"] + np.outer(r - last["r"] - last["J"] @ dz, dz / nz)
+                last.update(z=z.copy(), r=r.copy(), J=J, n=last["n"] + 1)
+                return J
+        J = _jac_fd(problem, executor, z, r, lo, hi)
+        last.update(z=z.copy(), r=r.copy(), J=J, n=0)
+        return J
 
     r0 = fun(z0)
     cost_start = 0.5 * float(np.sum(r0**2))
@@ -1113,7 +1132,7 @@ def fit(
     J = np.zeros((len(r0), 0))
     try:
         if p > 0:
-            n_iter = max(2, budget // (p + 1))
+            n_iter = max(2, int(budget // (1 + p / (1 + max(0, settings.broyden)))))
             sol = least_squares(
                 fun,
                 z0,
@@ -1128,6 +1147,9 @@ def fit(
             )
             z = sol.x
             J = np.asarray(sol.jac)
+            if last["J"] is not None and last["n"] > 0:
+                # the uncertainty needs a true Jacobian, not a Broyden estimate
+                J = _jac_fd(problem, executor, z, fun(z), lo, hi)
             message = f"{sol.message} (status {sol.status}, {sol.nfev} iterations)"
     finally:
         if own_pool is not None:

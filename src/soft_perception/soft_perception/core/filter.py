@@ -13,11 +13,14 @@ One step at time t [s] with whatever measurements are available:
    with no camera and no IMU, ``q_hat`` relaxes to ``q_qs`` with ``qs_time_constant``;
 4. ``qd_hat`` = first-order low-pass (``velocity_time_constant``) of the finite difference of q_hat.
 
-Pure numpy; times are seconds, monotonic (a step older than the last is applied at the last time).
+Pure numpy; times are seconds. The filter never steps back: a measurement older than the last step (a
+camera frame processed after newer IMU steps) is compared with the estimate of its own time (kept for
+``HISTORY_S``) and its innovation is applied at the current time (delayed-measurement update).
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,6 +84,9 @@ class FilterOutput:
 class ComplementaryFilter:
     """State of the complementary filter (see module docstring)."""
 
+    HISTORY_S = 0.5
+    """[s] past estimates kept for late measurements (older frames are fused at the current time)."""
+
     def __init__(
         self, chain: Body, cfg: FilterConfig = FilterConfig(), q0: np.ndarray | None = None
     ) -> None:
@@ -93,6 +99,22 @@ class ComplementaryFilter:
         self._qs_prev: np.ndarray | None = None
         self._t_dyn: float | None = None
         self._weights = IkWeights(cfg.position_std, cfg.tilt_std, cfg.prior_std)
+        self._history: deque[tuple[float, np.ndarray]] = deque()
+
+    def _estimate_at(self, t: float) -> np.ndarray | None:
+        """The filter's estimate at an earlier time t (linear between stored steps; None: too old)."""
+        h = self._history
+        if not h or t < h[0][0]:
+            return None
+        ts = np.array([s[0] for s in h])
+        k = int(np.searchsorted(ts, t))
+        if k >= len(h):
+            return h[-1][1].copy()
+        if k == 0 or ts[k] == t:
+            return h[k][1].copy()
+        (t0, q0), (t1, q1) = h[k - 1], h[k]
+        w = (t - t0) / (t1 - t0)
+        return (1.0 - w) * q0 + w * q1
 
     def reset(self, q0: np.ndarray | None = None) -> None:
         """Forget the state."""
@@ -101,6 +123,7 @@ class ComplementaryFilter:
         self.t = None
         self._qs_prev = None
         self._t_dyn = None
+        self._history.clear()
 
     def step(
         self,
@@ -142,21 +165,23 @@ class ComplementaryFilter:
                 if position_std is None
                 else IkWeights(position_std, cfg.tilt_std, cfg.prior_std)
             )
+            # a late measurement (a camera frame processed after newer IMU steps) is compared with the
+            # estimate of its own time; its innovation is applied now (delayed-measurement update), so a
+            # lagging configuration is never fused as the current one
+            q_then = self._estimate_at(t) if not first and t < t_eff else None
+            q_lin = q_pred if q_then is None else q_then
             q_dyn, _ = solve_ik(
                 self.chain,
                 marker=marker,
                 tip_z=tip_z,
-                q_prior=q_pred,
-                q0=q_pred,
+                q_prior=q_lin,
+                q0=q_lin,
                 marker_offset=cfg.marker_offset,
                 weights=w,
                 iterations=cfg.ik_iterations,
             )
-            if not first and t < t_eff:
-                # a late measurement (a camera frame processed after newer IMU steps): carry it forward
-                # to the filter's time with the estimated rate (at most 0.2 s), instead of fusing a
-                # lagging configuration as the current one
-                q_dyn = q_dyn + self.qd * min(t_eff - t, 0.2)
+            if q_then is not None:
+                q_dyn = q_pred + (q_dyn - q_then)
             if q_qs is not None:
                 tau = np.tile(
                     np.array([cfg.time_constant[0], cfg.time_constant[1], cfg.time_constant[1]]),
@@ -184,6 +209,9 @@ class ComplementaryFilter:
             b = cfg.velocity_time_constant / (cfg.velocity_time_constant + dt)
             self.qd = b * self.qd + (1.0 - b) * (self.q - q_prev) / dt
         self.t = t_eff
+        self._history.append((t_eff, self.q.copy()))
+        while len(self._history) > 2 and self._history[0][0] < t_eff - self.HISTORY_S:
+            self._history.popleft()
         return FilterOutput(t_eff, self.q.copy(), self.qd.copy(), q_dyn, q_qs, used)
 
     def tip_position(self) -> np.ndarray:
