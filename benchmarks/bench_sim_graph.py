@@ -11,11 +11,21 @@ Nodes, each its own process over DDS, exactly as ``config/graph_sim.yaml`` start
   with the simulated RealSense plug-in (424x240 colour + depth at 30 Hz, ArUco base plate, tip marker)
   and the simulated IMU; it does not publish ``/joint_states``.
 * ``estimator`` (soft_perception): ``config/estimator.yaml``; ArUco + Hough tip + depth + IMU, IK,
-  complementary filter with the pressure-based quasi-static estimate (``quasi_static: linear``, the
-  microsecond map, with the stiffness of the controller's initial model; ``model`` costs ~25 ms per
-  solve and is meant for offline use); publishes ``/joint_states`` at 100 Hz.
+  complementary filter; publishes ``/joint_states`` at 100 Hz. Its pressure path is off
+  (``use_pressure: false``) by default here, because in closed loop it closes an algebraic loop:
+  the quasi-static estimate moves with the commanded pressure at once (gain a_kappa / (k_b L^2)) and
+  the controller answers the moved estimate with pressure (gain K_p / a_kappa, more with K_d); the
+  loop gain is at least K_p / (k_b L^2) = 5e-5 / (0.00505 x 64.4e-3^2) = 2.4 > 1 for this soft,
+  payload-carrying link (1.1 even with its true k_b ~ 0.011; 0.2 for the trunk of
+  config/plant_model.yaml), and the estimate diverges within a second of the controller starting
+  (measured: ``--with-pressure``). With ``--with-pressure`` the fast linear map
+  (``quasi_static: linear``) gets the stiffness of the controller's initial model.
 * ``pbac`` (soft_control): ``config/pbac.yaml``, the controller's model with the seed's initial
-  estimates (0.75, 0.75, 0.45, 0.45, 0.65) x truth, reference eq. 3.61 (``circle_3_61``).
+  estimates (0.75, 0.75, 0.45, 0.45, 0.65) x truth, reference eq. 3.61 (``circle_3_61``) with the
+  curvature amplitude 15 1/m by default (``--kappa-amp``; the seed's 30 1/m bends the link 111 deg,
+  where the tip marker points away from the simulated camera and is hidden by the body's end in
+  about half of the headings: the camera then cannot measure the elongation; at 15 1/m (56 deg) the
+  marker is found in every frame, measured offline with the renderer).
 
 Measured (second half of the run = steady state):
 
@@ -271,7 +281,8 @@ def main() -> int:
     ap.add_argument("--state-timeout", type=float, default=0.1, help="controller state timeout [s]")
     ap.add_argument("--kappa-amp", type=float, default=15.0,
                     help="curvature amplitude of eq. 3.61 [1/m] (seed: 30; see the module docstring)")
-    ap.add_argument("--no-pressure", action="store_true", help="estimator without the pressure path")
+    ap.add_argument("--with-pressure", action="store_true",
+                    help="estimator with its pressure path (unstable here: see the module docstring)")
     for k in ("plant", "estimator", "pbac"):
         ap.add_argument(f"--{k}-param", action="append", default=[], metavar="NAME:=VALUE",
                         help=f"extra parameter of the {k} node (repeatable)")
@@ -279,7 +290,7 @@ def main() -> int:
     OUT.mkdir(parents=True, exist_ok=True)
     load0 = list(os.getloadavg())
     extra = {"plant": args.plant_param, "estimator": args.estimator_param, "pbac": args.pbac_param}
-    res = run(args.duration, args.rate, args.state_timeout, args.kappa_amp, not args.no_pressure, extra=extra)
+    res = run(args.duration, args.rate, args.state_timeout, args.kappa_amp, args.with_pressure, extra=extra)
     res["extra_parameters"] = {k: v for k, v in extra.items() if v}
     res["load_avg_start"] = load0
     res["command"] = "python benchmarks/bench_sim_graph.py " + " ".join(sys.argv[1:])
