@@ -76,8 +76,13 @@ def _cpu_s(pid: int) -> float:
 
 
 def run(duration: float, rate: float, state_timeout: float, kappa_amp: float, use_pressure: bool,
-        plant_rate: float = 250.0, plant_ns: int = 12, extra: dict[str, list[str]] | None = None) -> dict:
-    """Start the three nodes, record for ``duration`` s after the first /pbac/error, evaluate."""
+        plant_rate: float = 250.0, plant_ns: int = 12, extra: dict[str, list[str]] | None = None,
+        setpoint: list[float] | None = None, plot: bool = True, exact_model: bool = False) -> dict:
+    """Start the three nodes, record for ``duration`` s after the first /pbac/error, evaluate.
+
+    ``setpoint`` (3,): track this set-point instead of eq. 3.61 (the CI test of the sim graph);
+    ``exact_model``: the controller starts from the true parameters instead of the seed's estimates.
+    """
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
@@ -93,6 +98,8 @@ def run(duration: float, rate: float, state_timeout: float, kappa_amp: float, us
                ROS_LOG_DIR=str(tmp / "log"))
     os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR")})
     plant_file, ctrl_file = _write_models(tmp)
+    if exact_model:
+        ctrl_file = plant_file
     bindir = Path(sys.executable).parent
     cfg = ROOT / "config"
     # the estimator's fast quasi-static map (linear elasticity, numpy, microseconds) with the stiffness
@@ -116,6 +123,8 @@ def run(duration: float, rate: float, state_timeout: float, kappa_amp: float, us
                  "-p", f"model_file:={ctrl_file}", "-p", "reference:=circle_3_61", "-p", f"rate_hz:={rate}",
                  "-p", f"state_timeout:={state_timeout}", "-p", f"kappa_amp:={kappa_amp}"],
     }
+    if setpoint is not None:
+        cmds["pbac"] += ["-p", "reference:=setpoint", "-p", f"setpoint:={[float(v) for v in setpoint]}"]
     for node_name, overrides in (extra or {}).items():
         for o in overrides:
             cmds[node_name] += ["-p", o]
@@ -246,7 +255,8 @@ def run(duration: float, rate: float, state_timeout: float, kappa_amp: float, us
         "estimates_final": dict(zip(*par[-1], strict=True)) if par else None,
         "load_avg": list(os.getloadavg()),
     })
-    _plot(res, ts_t - ts_t[0], q_t, qd_t, ts_e - ts_t[0], q_e)
+    if plot:
+        _plot(res, ts_t - ts_t[0], q_t, qd_t, ts_e - ts_t[0], q_e)
     return res
 
 

@@ -4,10 +4,10 @@ rosbag2_bagfile_information:
   custom_data:
     hidden_effect: actuator_lag
     note: 'SIMULATED data (soft-make-bags), not a recording. Hidden effect: actuator_lag
-      (chamber pressure lags the measured pressure (time constant 250 ms)). Programme:
-      train. True model effects: {"gravity": {}, "linear_elasticity": {"k_e": [15.0],
-      "k_b": [0.05]}, "rayleigh_damping": {"r_eps": [0.003], "r_kappa": [3e-07]},
-      "pneumatic_actuation": {"a_eps": [6.5e-06], "a_kappa": [8e-08]}, "actuator_lag":
+      (chamber pressure lags the measured pressure (time constant 250 ms); declared
+      50 g tip mass). Programme: train. True model effects: {"gravity": {}, "linear_elasticity":
+      {"k_e": [15.0], "k_b": [0.05]}, "rayleigh_damping": {"r_eps": [0.003], "r_kappa":
+      [3e-07]}, "pneumatic_actuation": {"a_eps": [6.5e-06], "a_kappa": [8e-08]}, "actuator_lag":
       {"time_constant": 0.25}}'
     simulated: 'true'
   duration:

@@ -4,10 +4,11 @@ rosbag2_bagfile_information:
   custom_data:
     hidden_effect: tip_payload
     note: 'SIMULATED data (soft-make-bags), not a recording. Hidden effect: tip_payload
-      (30 g point mass at the tip (1.7 x the body mass)). Programme: train. True model
-      effects: {"gravity": {}, "linear_elasticity": {"k_e": [15.0], "k_b": [0.05]},
-      "rayleigh_damping": {"r_eps": [0.003], "r_kappa": [3e-07]}, "pneumatic_actuation":
-      {"a_eps": [6.5e-06], "a_kappa": [8e-08]}, "tip_payload": {"mass": 0.03}}'
+      (30 g point mass at the tip (1.7 x the body mass), trunk mounted horizontally).
+      Programme: train. True model effects: {"gravity": {}, "linear_elasticity": {"k_e":
+      [15.0], "k_b": [0.05]}, "rayleigh_damping": {"r_eps": [0.003], "r_kappa": [3e-07]},
+      "pneumatic_actuation": {"a_eps": [6.5e-06], "a_kappa": [8e-08]}, "tip_payload":
+      {"mass": 0.03}}'
     simulated: 'true'
   duration:
     nanoseconds: 29990000000

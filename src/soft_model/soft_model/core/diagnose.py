@@ -1121,10 +1121,17 @@ class RankSettings:
             refined with all parameters free.
         restart: refine the leaders also from the start values of ``model`` (candidate at its
             initial guess, equation error first) and keep the fit with the lower training cost.
+        pre_f_s: integrator rate [Hz] of the candidate-only pre-fit (None: ``f_s``). The pre-fit
+            only ranks the candidates (the leaders are refitted at ``f_s``) and every held-out
+            score is simulated at ``f_s`` or the bag's rate; at 50 Hz the trapezoid differs from
+            100 Hz by ~0.004 nrmse, which adds in quadrature to the model error, at half the cost.
+        broyden: Broyden updates between finite-difference Jacobians in the refinements of the
+            leaders (identify.FitSettings.broyden); their budget ``cand_nfev`` then buys more
+            iterations.
     """
 
     base_nfev: int = 10
-    cand_nfev: int = 15
+    cand_nfev: int = 8
     pre_nfev: int = 5
     f_s: float = 100.0
     out_hz: float = 50.0
@@ -1136,7 +1143,8 @@ class RankSettings:
     train_frac: float = 0.6
     n_refine: int = 1
     restart: bool = True
-    broyden: int = 0
+    pre_f_s: float | None = 50.0
+    broyden: int = 2
 
 
 def candidate_names(model: Any, registry: Mapping[str, Any] | None = None) -> list[str]:
@@ -1327,14 +1335,13 @@ def _fit_candidate(args: tuple, n_workers: int = 1) -> dict[str, Any]:
                 m,
                 train,
                 FitSettings(
-                    f_s=rs.f_s,
+                    f_s=rs.pre_f_s or rs.f_s,
                     out_hz=rs.out_hz,
                     max_nfev=rs.pre_nfev,
                     equation_error=False,
                     free_effects=(name,),
                     fixed=fixed_names,
                     typical=tuple(typical.items()),
-                    broyden=rs.broyden,
                 ),
             )
         else:
@@ -1350,6 +1357,8 @@ def _fit_candidate(args: tuple, n_workers: int = 1) -> dict[str, Any]:
                     typical=tuple(typical.items()),
                     n_workers=n_workers,
                     broyden=rs.broyden,
+                    # the pre-fit searched the start grid already; the restart searches it again
+                    start_grid=stage == "restart",
                 ),
             )
         e1_test, nr1 = heldout_errors(best.model, test, scales_test, rs.f_s)

@@ -63,12 +63,50 @@ WHAT = {
     "hyperelastic_stiffening": "stiffness grows with strain (k_b 0.05 at rest, 0.14 N m/rad at beta 0.6 rad)",
     "radial_asymmetry": "stiffer between bellows (gain 1, seed eq. 3.47)",
     "viscoelastic_creep": "Kelvin-Voigt creep, time constant 2.5 s (CONTRACT example values)",
-    "tip_payload": "30 g point mass at the tip (1.7 x the body mass)",
-    "actuator_lag": "chamber pressure lags the measured pressure (time constant 250 ms)",
+    "tip_payload": "30 g point mass at the tip (1.7 x the body mass), trunk mounted horizontally",
+    "actuator_lag": (
+        "chamber pressure lags the measured pressure (time constant 250 ms); declared 50 g tip mass"
+    ),
     "sensor_bias": "offsets 0.003 / 0.8 1/m / -0.5 1/m on elongation / kappa_x / kappa_y",
     "sensor_misalignment": "estimated curvature axes rotated by 0.25 rad (14 deg) about z",
     "coulomb_friction": "dry friction (mu 0.02 J, 1.5e-4 N m^2)",
 }
+
+
+DESIGN_NOTES: dict[str, str] = {
+    "actuator_lag": (
+        "programme `dynamic` (fast step trains with 0.4-0.6 s holds, chirps 1 -> 12 Hz, elongation "
+        "steps 35-40 kPa and -15 kPa), the trunk carrying a **declared** 50 g tip mass "
+        "(`robot.payload_mass`, known to every model). On the bare trunk the bending mode (about 15 Hz) "
+        "is 20x faster than the lag "
+        "(corner 0.64 Hz): pressure -> curvature is then first order and a lag tau is exactly a damping "
+        "r = tau K (measured on bare-trunk bags of this programme: the refitted baseline reaches the noise "
+        "floor for tau 0.25, 0.1 and 0.05 s). The known mass brings the bending mode down to about 5 Hz, "
+        "where a lagged input and a damped body differ (ringing after steps, resonance in the chirps): "
+        "the usual way to separate an actuator's dynamics from the structure's. tau stays 0.25 s (long "
+        "supply tubing)"
+    ),
+    "radial_asymmetry": (
+        "programme `heading`: full heading sweeps at constant large bending (40-45 kPa peak, bending angle "
+        "about 0.6 rad, constant sum of pressures), single-bellow steps, elongation steps 35-40 / -15 kPa. "
+        "A heading-dependent stiffness shows as a bending angle modulated at 3x the heading rate, which no "
+        "constant k_b reproduces. Gain 1 is the seed's (eq. 3.47)"
+    ),
+    "tip_payload": (
+        "programme `payload`, trunk mounted **horizontally** (gravity +x in soft_base, towards bellow 1): "
+        "hanging along gravity, the payload's weight and inertia scale like the body's and a refitted "
+        "baseline absorbs them in k_b, a_kappa. Horizontal, the payload's torque (0.019 N m at rest, "
+        "the trunk sags about 0.4 rad) changes with the pose: large single-bellow bends against, along and "
+        "across gravity (40-45 kPa) with releases into free oscillation, heading sweeps at large bending, "
+        "elongation steps. Mass 30 g (a marker plate with a camera target or a small gripper)"
+    ),
+    "coulomb_friction": (
+        "programme `slow`: slow ramps up and down (hysteresis), holds after the ramps (stick phases), "
+        "small-amplitude ramps inside the stick band, elongation ramps. True mu unchanged (stick band "
+        "about 0.0013 elongation, 0.7 1/m curvature)"
+    ),
+}
+"""Why each effect has its own experiment (bags/README.md)."""
 
 
 def sim_description(hidden: str) -> RobotDescription:
@@ -173,7 +211,7 @@ DESIGN: dict[str, str] = {
 
 DESIGNS = ("standard", "dynamic", "heading", "payload", "slow")
 
-KNOWN_PAYLOAD: dict[str, float] = {}
+KNOWN_PAYLOAD: dict[str, float] = {"actuator_lag": 0.05}
 """Declared (known) tip mass [kg] of the experiment per hidden effect (robot.payload_mass)."""
 
 GRAVITY: dict[str, tuple[float, float, float]] = {"tip_payload": (9.81, 0.0, 0.0)}
@@ -228,21 +266,79 @@ def programme(kind: str, duration: float = 30.0, design: str = "standard") -> tu
         pr.hold(3.0 * s, [-10 * k] * 3).hold(2.0 * s, [0, 0, 0])
     elif design == "dynamic" and kind == "train":
         pr.hold(0.5 * s, z)
-        pr.steps(0.5 * s, [[30 * k, 0, 0], z, [0, 30 * k, 0], z, [0, 0, 30 * k], z, [25 * k, 25 * k, 0], z,
-                           [0, 25 * k, 25 * k], z, [35 * k, 0, 0], [0, 35 * k, 0], [0, 0, 35 * k], z])
+        pr.steps(
+            0.5 * s,
+            [
+                [30 * k, 0, 0],
+                z,
+                [0, 30 * k, 0],
+                z,
+                [0, 0, 30 * k],
+                z,
+                [25 * k, 25 * k, 0],
+                z,
+                [0, 25 * k, 25 * k],
+                z,
+                [35 * k, 0, 0],
+                [0, 35 * k, 0],
+                [0, 0, 35 * k],
+                z,
+            ],
+        )
         pr.chirp(6.0 * s, 0, 20 * k, 1.0 / s, 12.0 / s).hold(0.5 * s, z)
         pr.hold(1.5 * s, [35 * k] * 3).hold(1.5 * s, z).hold(1.5 * s, [-15 * k] * 3).hold(1.0 * s, z)
-        pr.steps(0.4 * s, [[20 * k, 0, 0], [40 * k, 0, 0], z, [0, 0, 20 * k], [0, 0, 40 * k], z,
-                           [20 * k, 0, 20 * k], z, [0, 30 * k, 0], [15 * k] * 3, z, z])
+        pr.steps(
+            0.4 * s,
+            [
+                [20 * k, 0, 0],
+                [40 * k, 0, 0],
+                z,
+                [0, 0, 20 * k],
+                [0, 0, 40 * k],
+                z,
+                [20 * k, 0, 20 * k],
+                z,
+                [0, 30 * k, 0],
+                [15 * k] * 3,
+                z,
+                z,
+            ],
+        )
         pr.chirp(4.7 * s, 2, 15 * k, 2.0 / s, 12.0 / s).hold(1.0 * s, z)
     elif design == "dynamic":
         pr.hold(0.5 * s, z)
-        pr.steps(0.6 * s, [[0, 0, 35 * k], z, [30 * k, 0, 0], z, [0, 25 * k, 25 * k], z, [0, 40 * k, 0], z,
-                           [20 * k, 0, 20 * k], z])
+        pr.steps(
+            0.6 * s,
+            [
+                [0, 0, 35 * k],
+                z,
+                [30 * k, 0, 0],
+                z,
+                [0, 25 * k, 25 * k],
+                z,
+                [0, 40 * k, 0],
+                z,
+                [20 * k, 0, 20 * k],
+                z,
+            ],
+        )
         pr.chirp(6.0 * s, 1, 18 * k, 0.8 / s, 11.0 / s).hold(0.5 * s, z)
         pr.hold(1.5 * s, [40 * k] * 3).hold(1.5 * s, z).hold(1.5 * s, [-15 * k] * 3).hold(1.0 * s, z)
-        pr.steps(0.45 * s, [[0, 20 * k, 0], [0, 40 * k, 0], z, [35 * k, 0, 0], [15 * k, 0, 0], z,
-                            [0, 0, 30 * k], [25 * k, 25 * k, 0], z, z])
+        pr.steps(
+            0.45 * s,
+            [
+                [0, 20 * k, 0],
+                [0, 40 * k, 0],
+                z,
+                [35 * k, 0, 0],
+                [15 * k, 0, 0],
+                z,
+                [0, 0, 30 * k],
+                [25 * k, 25 * k, 0],
+                z,
+                z,
+            ],
+        )
         pr.chirp(5.0 * s, 0, 15 * k, 1.5 / s, 10.0 / s).hold(2.0 * s, z)
     elif design == "heading" and kind == "train":
         pr.hold(1.0 * s, z).hold(2.0 * s, [35 * k, 0, 0]).hold(1.5 * s, z)
@@ -424,16 +520,29 @@ def write_readme(out: Path, effects: Sequence[str], duration: float, rate: float
         "|---|---|---|---|",
     ]
     for h in effects:
-        params = (
-            "-" if h == "none" else "`" + json.dumps(HIDDEN[h]) + "`"
-        )
+        params = "-" if h == "none" else "`" + json.dumps(HIDDEN[h]) + "`"
         lines.append(f"| `{h}_train`, `{h}_val` | {h} | {params} | {WHAT[h]} |")
     lines += [
         "",
-        "Regenerate (about a minute):",
+        "## Experiment design per effect",
+        "",
+        "The bags above use the programme described first (programme `standard`, trunk hanging down),",
+        "except where an effect needs its own experiment to be told apart from the baseline (a researcher",
+        "designs the experiment that exposes what is looked for; see `programme()` in",
+        "`soft_model/tools/make_bags.py`):",
+        "",
+    ]
+    for h in effects:
+        if h in DESIGN_NOTES:
+            lines.append(f"- `{h}`: {DESIGN_NOTES[h]}.")
+    lines += [
+        "",
+        "Regenerate (a few minutes; one pair with `--effect NAME`, repeatable; the README lists every",
+        "pair found in the directory):",
         "",
         "```",
         "soft-make-bags --out bags/",
+        "soft-make-bags --out bags/ --effect radial_asymmetry",
         "```",
         "",
         "Try the loop (see docs/tutorial.md):",
