@@ -45,6 +45,7 @@ def main() -> int:
         t0 = time.perf_counter()
         identify_cli.main([str(bag), "--out", str(model), "--quiet", "--workers", str(args.workers)])
         t_id = time.perf_counter() - t0
+        load0 = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
         t0 = time.perf_counter()
         cpu0 = os.times()
         res = diagnose_cli.run([str(bag)], [str(model)], workers=args.workers)
@@ -53,6 +54,20 @@ def main() -> int:
         j = res["json"]
     n_cand = len(j["candidates"])
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
+    cpu_main = (cpu1.user - cpu0.user) + (cpu1.system - cpu0.system)
+    cpu_children = (cpu1.children_user - cpu0.children_user) + (cpu1.children_system - cpu0.children_system)
+    timing = j.get("ranking_timing_s") or {}
+    cands = [
+        {
+            "effect": c["effect"],
+            "error_reduction": c["error_reduction"],
+            "significant": c["significant"],
+            "stage": c.get("evidence", {}).get("stage"),
+            "simulations": c.get("evidence", {}).get("simulations"),
+            "elapsed_s": c.get("elapsed_s"),
+        }
+        for c in j["candidates"]
+    ]
     result = {
         "bag": f"{args.duration:.0f} s at 100 Hz, hidden {args.effect}, simulated",
         "candidates": n_cand,
@@ -60,14 +75,20 @@ def main() -> int:
         "generate_s": round(t_gen, 1),
         "identify_s": round(t_id, 1),
         "diagnose_s": round(t_diag, 1),
-        "diagnose_cpu_s_main_process": round((cpu1.user - cpu0.user) + (cpu1.system - cpu0.system), 1),
-        "diagnose_cpu_s_children": round((cpu1.children_user - cpu0.children_user), 1),
+        "diagnose_cpu_s_main_process": round(cpu_main, 1),
+        "diagnose_cpu_s_children": round(cpu_children, 1),
+        "diagnose_cpu_s_total": round(cpu_main + cpu_children, 1),
+        "ranking_timing_s": {k: round(float(v), 1) for k, v in timing.items()},
+        "candidate_table": cands,
         "goal_s": 120.0,
         "met": t_diag <= 120.0,
         "top_candidate": j["candidates"][0]["effect"] if j["candidates"] else None,
         "top_significant": j["candidates"][0]["significant"] if j["candidates"] else None,
         "nrmse": j["metrics"]["nrmse"],
-        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, load average {load[0]:.1f}",
+        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, load average {load0[0]:.1f} at the start "
+        f"of the diagnosis, {load[0]:.1f} at its end (1-min)",
+        "load_average_start": [round(v, 2) for v in load0],
+        "load_average_end": [round(v, 2) for v in load],
         "workers": args.workers,
         "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
     }
@@ -83,11 +104,24 @@ def main() -> int:
         f"| generate bag | {result['generate_s']} |",
         f"| soft-identify (baseline) | {result['identify_s']} |",
         f"| soft-diagnose (all candidates) | {result['diagnose_s']} |",
+        *(f"| - {k.replace('_', ' ')} | {v} |" for k, v in result["ranking_timing_s"].items()),
+        "",
+        f"CPU of the diagnosis: {result['diagnose_cpu_s_total']} s "
+        f"({result['diagnose_cpu_s_main_process']} s main process, "
+        f"{result['diagnose_cpu_s_children']} s worker processes); on an idle machine the wall time "
+        f"is about CPU / {args.workers} plus the serial parts, under load it grows with the load average.",
+        "",
+        "| candidate | error reduction | significant | fit | simulations | elapsed [s] |",
+        "|---|---|---|---|---|---|",
+        *(
+            f"| {c['effect']} | {c['error_reduction']:.3f} | {c['significant']} | {c['stage']} | "
+            f"{c['simulations']} | {c['elapsed_s']} |"
+            for c in cands
+        ),
         "",
         f"Goal: diagnose <= 120 s: {'met' if result['met'] else 'NOT met'}. Top candidate: "
         f"{result['top_candidate']} (significant: {result['top_significant']}).",
-        f"Registry effects considered: {len(REGISTRY)}; CPU seconds of the worker processes: "
-        f"{result['diagnose_cpu_s_children']}.",
+        f"Registry effects considered: {len(REGISTRY)}.",
         "",
     ]
     (out / "diagnose.md").write_text("\n".join(md))

@@ -58,32 +58,36 @@ def _rank(effect: str) -> tuple[list, dict]:
 # shows it, or the candidate fit does not converge within its budget) ...
 NOT_FOUND = {
     "tip_payload": (
-        "hanging along gravity, payload weight and inertia scale like the body's: the refitted "
-        "baseline absorbs them in k_b, a_kappa (held-out 0.070 vs floor 0.064, true baseline 0.235). "
-        "Tried mounted horizontally: baseline held-out 0.190, but sensor_bias (-64 %) outranks "
-        "tip_payload, whose candidate-only pre-fit stays near its switched-off start (0.2 g)"
+        "mounted horizontally (bags/README.md; hanging down the baseline absorbs it): floor 0.044, "
+        "true baseline 0.283, refitted baseline 0.099 held-out: it scales k_b, a_kappa, r_kappa "
+        "down 8x (k_b 0.0059) so that the body's own weight mimics the payload's. sensor_bias "
+        "(-52 %, significant) ranks first: its candidate-only pre-fit has the lower training cost, "
+        "tip_payload's collapses to 7e-6 kg and only the leader is refined (n_refine=1). With "
+        "RankSettings(n_refine=2) tip_payload ranks first, significant, -58 % (mass 19 g)"
     ),
     "coulomb_friction": (
-        "the bags hardly show it: true baseline 0.0883 vs floor 0.0880 held-out (ranks first, "
-        "-0.1 %); with 5x / 10x mu the true model itself scores 0.26 / 0.60 on its own bag (stiff "
-        "smoothed friction, v_scale 1e-3, at 100 Hz: not reproducible from the bag's inputs)"
-    ),
-    "hyperelastic_stiffening": (
-        "ranks first, fit converges too slowly: held-out -1.5 %, not significant, although the "
-        "effect is large (true baseline 0.71 vs floor 0.096 held-out)"
+        "not reproducible from the bag's inputs: with slow ramps, holds and small-amplitude ramps "
+        "the true model scores 0.1006 held-out, the true baseline 0.0998. The friction moves the "
+        "curvature by 0.22 / 0.26 1/m rms, but the true model driven by the measured (100 Pa "
+        "noise) instead of the clean pressures moves by as much (0.23 / 0.26 1/m; 0.36 / 0.13 "
+        "with the noise low-passed at 5 Hz): the smoothed stick phases amplify input noise"
     ),
 }
 # ... and found first and significant, but adding it lowers the validation nrmse by less than half
 # because the converged baseline absorbs part of it
 HALVING_NOT_REACHED = {
     "actuator_lag": (
-        "the refitted baseline absorbs the 250 ms lag in a 100x damping (r_eps 0.43 vs 0.003): "
-        "held-out 0.109 vs floor 0.064. Refined from the start values (restart) the candidate "
-        "reaches the floor (tau 0.251 s, held-out 0.0644) and still misses halving: -49 %"
+        "fast steps and chirps with a declared 50 g tip mass (bags/README.md): floor 0.086, "
+        "refitted baseline 0.220 held-out (r_kappa 280x). Refined from the start values the "
+        "candidate stops at its budget (cand_nfev 8): tau 0.239 s but damping still 7-10x "
+        "(r_eps 0.020, r_kappa 2.8e-6), held-out 0.159, -26 %. With RankSettings(cand_nfev=15) "
+        "it reaches the floor: tau 0.249 s, k_b 0.0500, r_kappa 3.0e-7, held-out 0.0863, -61 %"
     ),
-    "radial_asymmetry": (
-        "stiffness between bellows partly absorbed by k_b (measured -34 %; floor 0.068, true "
-        "baseline 0.244)"
+    "hyperelastic_stiffening": (
+        "the refitted baseline absorbs most of the stiffening in k_b (0.107 vs 0.05): held-out "
+        "0.141 vs floor 0.0955 (true model; true baseline 0.71), so at most -32 % is reachable. "
+        "From the start grid of a3, a6 (equation error on a1, a2, a4, a5) the candidate reaches "
+        "the floor: held-out 0.095, -33 %"
     ),
     **NOT_FOUND,
 }

@@ -83,3 +83,58 @@ def test_ratio_warning_in_plain_words() -> None:
     assert "correlated" in text and "ratio" in text
     section = res.fit_section(["x"])
     assert section["correlations"] and section["parameters"]["linear_elasticity.k_b[0]"]["stderr"] > 0
+
+
+def _hyper_truth() -> tuple[Experiment, object]:
+    from soft_model.tools.make_bags import true_effects
+
+    eff = true_effects("none")
+    eff.pop("linear_elasticity")
+    eff["hyperelastic_stiffening"] = {"alpha": [[22.0, 7.0, 10.0, 0.15, 0.1, 3.0]]}
+    return _truth(12.0, "train", 5, effects=eff)
+
+
+@pytest.mark.timeout(600)
+def test_start_grid_finds_the_hyperelastic_rates() -> None:
+    """The tanh rates a3, a6 start from the effect's grid (linear a1, a2, a4, a5 by equation error)."""
+    from soft_model.core.identify import seed_candidate, switched_off, with_effect
+
+    exp, truth = _hyper_truth()
+    base = _start(truth.description, 1.6)  # a linear k_b well above the true small-strain 0.05
+    params, typical = switched_off(
+        base, "hyperelastic_stiffening", seed_candidate(base, "hyperelastic_stiffening")
+    )
+    m = with_effect(base, "hyperelastic_stiffening", params)
+    kw = dict(max_nfev=3, equation_error=False, free_effects=("hyperelastic_stiffening",),
+              typical=tuple(typical.items()))
+    off = fit(m, [exp], FitSettings(start_grid=False, **kw))
+    res = fit(m, [exp], FitSettings(**kw))
+    grid = res.equation_error["start_grid"]
+    assert grid["points"] == 16 and grid["accepted"]
+    assert grid["cost_best"] < grid["cost_start"]
+    assert res.cost < 0.5 * off.cost
+
+
+def test_equation_error_holds_the_parameters_that_are_not_free() -> None:
+    from soft_model.core.identify import equation_error, model_effect_params
+
+    exp, truth = _truth(8.0, "train", 4)
+    start = _start(truth.description, 1.3)
+    m, info = equation_error(start, [exp], free={"linear_elasticity.k_b[0]"})
+    before, after = model_effect_params(start), model_effect_params(m)
+    assert info["rows"] > 0
+    assert after["linear_elasticity"]["k_b"] != before["linear_elasticity"]["k_b"]
+    for eff in ("rayleigh_damping", "pneumatic_actuation"):
+        assert after[eff] == before[eff]
+    assert after["linear_elasticity"]["k_e"] == before["linear_elasticity"]["k_e"]
+
+
+@pytest.mark.timeout(600)
+def test_broyden_updates_fit_with_fewer_simulations() -> None:
+    forced, truth = _truth(8.0, "train", 6)
+    start = _start(truth.description)
+    fd = fit(start, [forced], FitSettings(max_nfev=6, equation_error=False))
+    br = fit(start, [forced], FitSettings(max_nfev=4, equation_error=False, broyden=2))
+    assert br.n_sims < fd.n_sims
+    assert br.cost <= 1.05 * fd.cost
+    assert np.all(np.isfinite(br.stderr))

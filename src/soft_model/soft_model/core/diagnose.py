@@ -1121,10 +1121,11 @@ class RankSettings:
             refined with all parameters free.
         restart: refine the leaders also from the start values of ``model`` (candidate at its
             initial guess, equation error first) and keep the fit with the lower training cost.
-        pre_f_s: integrator rate [Hz] of the candidate-only pre-fit (None: ``f_s``). The pre-fit
-            only ranks the candidates (the leaders are refitted at ``f_s``) and every held-out
-            score is simulated at ``f_s`` or the bag's rate; at 50 Hz the trapezoid differs from
-            100 Hz by ~0.004 nrmse, which adds in quadrature to the model error, at half the cost.
+        pre_f_s: integrator rate [Hz] of the candidate-only pre-fit (at most ``f_s``; None:
+            ``f_s``). The pre-fit ranks the candidates (the leaders are refitted at ``f_s``), and
+            every held-out score is simulated at ``f_s`` or the bag's rate; at 50 Hz the
+            trapezoid differs from 100 Hz by ~0.004 nrmse (60 s bag), which adds in quadrature
+            to the model error, at half the cost.
         broyden: Broyden updates between finite-difference Jacobians in the refinements of the
             leaders (identify.FitSettings.broyden); their budget ``cand_nfev`` then buys more
             iterations.
@@ -1335,7 +1336,7 @@ def _fit_candidate(args: tuple, n_workers: int = 1) -> dict[str, Any]:
                 m,
                 train,
                 FitSettings(
-                    f_s=rs.pre_f_s or rs.f_s,
+                    f_s=min(rs.pre_f_s, rs.f_s) if rs.pre_f_s else rs.f_s,
                     out_hz=rs.out_hz,
                     max_nfev=rs.pre_nfev,
                     equation_error=False,
@@ -1513,11 +1514,13 @@ def rank_candidates(
         progress=lambda m, f: progress(f"baseline: {m}", 0.25 * f),
     )
     e0_test, nr0 = heldout_errors(base.model, test, scales_test, settings.f_s)
+    t_base = time.perf_counter()
     p0 = base.n_params + base.n_x0
     base_spec = model_spec(base.model)
     common = (train, test, scales_test, settings, base.residuals, p0, e0_test)
     jobs = [(n, base_spec, *common, "pre", None) for n in names]
     results = _run_jobs(jobs, settings.n_workers, progress, 0.25, 0.5)
+    t_pre = time.perf_counter()
     # refine the leaders: all parameters refitted for the best few (by training cost)
     ranked = sorted([r for r in results if r["error"] is None], key=lambda r: r["train_cost"])
     lead = [r for r in ranked[: settings.n_refine]]
@@ -1561,6 +1564,11 @@ def rank_candidates(
         "baseline_params": base.n_params,
         "baseline_fit_warnings": base.warnings,
         "elapsed_s": time.perf_counter() - t0,
+        "timing_s": {
+            "baseline_refit": t_base - t0,
+            "candidate_prefits": t_pre - t_base,
+            "leader_refinements": time.perf_counter() - t_pre,
+        },
         "baseline_model": base.model,
     }
     return out, info

@@ -677,6 +677,17 @@ def _newton_solve(B, E, P, nq, nb, nx, half, x, use_kg, W, e, d):
 
 
 @njit(cache=True)
+def solve_dense(J, half, e):
+    """(I - half J)^-1 e for a dense Newton matrix J (nx, nx) (the Python path's relinearized solve)."""
+    n = J.shape[0]
+    H = np.eye(n)
+    for a in range(n):
+        for b in range(n):
+            H[a, b] -= half * J[a, b]
+    return np.linalg.solve(H, e)
+
+
+@njit(cache=True)
 def step_relinearized(B, E, P, nq, nb, nx, t1, h, u1, x, f, scale, tol, max_it, rebuild, use_kg, W, stats):
     """One trapezoid step like ``step_kernel``, the Newton matrix re-linearized at every iterate.
 

@@ -492,7 +492,7 @@ class TrapezoidStepper:
         """(I - h/2 J)^-1 e with J the Newton matrix at the last evaluated state (Python path of
         ``newton="relinearized"``; the gravity stiffness is the one of the last rebuild)."""
         self._python_jacobian()
-        return np.linalg.solve(self._eye - (0.5 * h) * self.J, e)
+        return _fast.solve_dense(self.J, 0.5 * h, np.ascontiguousarray(e, dtype=float))
 
     def _step_python_relin(self, t1: float, h: float, u: np.ndarray, rebuild: bool) -> None:
         st = self.settings

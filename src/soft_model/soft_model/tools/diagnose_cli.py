@@ -91,6 +91,8 @@ def model_json(
             "nrmse_heldout": rank_info.get("baseline_nrmse_heldout"),
         }
         out["ranking_elapsed_s"] = rank_info.get("elapsed_s")
+        if rank_info.get("timing_s"):
+            out["ranking_timing_s"] = rank_info["timing_s"]
     return _clean(out)
 
 

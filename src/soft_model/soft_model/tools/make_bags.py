@@ -76,10 +76,10 @@ WHAT = {
 DESIGN_NOTES: dict[str, str] = {
     "actuator_lag": (
         "programme `dynamic` (fast step trains with 0.4-0.6 s holds, chirps 1 -> 12 Hz, elongation "
-        "steps 35-40 kPa and -15 kPa), the trunk carrying a **declared** 50 g tip mass "
-        "(`robot.payload_mass`, known to every model). On the bare trunk the bending mode (about 15 Hz) "
-        "is 20x faster than the lag "
-        "(corner 0.64 Hz): pressure -> curvature is then first order and a lag tau is exactly a damping "
+        "steps 35-40 kPa and -15 kPa), the trunk carrying a **declared** 50 g tip mass (a weighed "
+        "calibration mass, 2.9x the body, in `robot.payload_mass`: known to every model, not fitted). "
+        "On the bare trunk the bending mode (about 15 Hz) is 20x faster than the lag (corner 0.64 Hz): "
+        "pressure -> curvature is then first order and a lag tau is exactly a damping "
         "r = tau K (measured on bare-trunk bags of this programme: the refitted baseline reaches the noise "
         "floor for tau 0.25, 0.1 and 0.05 s). The known mass brings the bending mode down to about 5 Hz, "
         "where a lagged input and a damped body differ (ringing after steps, resonance in the chirps): "
@@ -369,7 +369,7 @@ def programme(kind: str, duration: float = 30.0, design: str = "standard") -> tu
         pr.ramp(1.0 * s, z, [0, 8 * k, 0]).ramp(1.0 * s, [0, 8 * k, 0], z).hold(1.0 * s, z)
         pr.ramp(2.5 * s, z, [25 * k] * 3).hold(1.5 * s, [25 * k] * 3).ramp(2.5 * s, [25 * k] * 3, z)
         pr.hold(1.0 * s, z).ramp(2.0 * s, z, b2).hold(1.0 * s, b2).ramp(1.0 * s, b2, [0, 15 * k, 0])
-        pr.hold(1.0 * s, [0, 15 * k, 0]).ramp(1.5 * s, [0, 15 * k, 0], z).hold(1.5 * s, z)
+        pr.hold(1.0 * s, [0, 15 * k, 0]).ramp(1.5 * s, [0, 15 * k, 0], z).hold(1.0 * s, z)
     else:
         b3, b12 = [0, 0, 35 * k], [20 * k, 20 * k, 0]
         pr.hold(1.0 * s, z).ramp(3.0 * s, z, b3).hold(1.5 * s, b3).ramp(3.0 * s, b3, z).hold(1.5 * s, z)
@@ -377,7 +377,7 @@ def programme(kind: str, duration: float = 30.0, design: str = "standard") -> tu
         pr.ramp(1.0 * s, z, [10 * k, 0, 0]).ramp(1.0 * s, [10 * k, 0, 0], z).hold(1.0 * s, z)
         pr.ramp(2.5 * s, z, [30 * k] * 3).hold(1.5 * s, [30 * k] * 3).ramp(2.5 * s, [30 * k] * 3, z)
         pr.hold(1.0 * s, z).ramp(2.0 * s, z, b12).hold(1.0 * s, b12).ramp(1.0 * s, b12, [10 * k, 10 * k, 0])
-        pr.hold(1.0 * s, [10 * k, 10 * k, 0]).ramp(1.5 * s, [10 * k, 10 * k, 0], z).hold(1.5 * s, z)
+        pr.hold(1.0 * s, [10 * k, 10 * k, 0]).ramp(1.5 * s, [10 * k, 10 * k, 0], z).hold(1.0 * s, z)
     return pr.signal()
 
 
@@ -538,7 +538,9 @@ def write_readme(out: Path, effects: Sequence[str], duration: float, rate: float
     lines += [
         "",
         "Regenerate (a few minutes; one pair with `--effect NAME`, repeatable; the README lists every",
-        "pair found in the directory):",
+        "pair found in the directory). The core's numerics have moved by rounding since the standard",
+        "pairs were made (regenerated, their curvatures differ by ~1e-4 1/m): regenerate only the pairs",
+        "you change, so that the others stay byte-identical:",
         "",
         "```",
         "soft-make-bags --out bags/",
