@@ -63,7 +63,8 @@ NOT_FOUND = {
         "down 8x (k_b 0.0059) so that the body's own weight mimics the payload's. sensor_bias "
         "(-52 %, significant) ranks first: its candidate-only pre-fit has the lower training cost, "
         "tip_payload's collapses to 7e-6 kg and only the leader is refined (n_refine=1). With "
-        "RankSettings(n_refine=2) tip_payload ranks first, significant, -58 % (mass 19 g)"
+        "RankSettings(n_refine=2) tip_payload ranked first, significant, -58 % (mass 19 g) with "
+        "diagnose.py as of 05:35 UTC; not with the pre-fit of 05:46 (pre-fits then score F p=1)"
     ),
     "coulomb_friction": (
         "not reproducible from the bag's inputs: with slow ramps, holds and small-amplitude ramps "

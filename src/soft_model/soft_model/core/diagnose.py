@@ -1132,7 +1132,7 @@ class RankSettings:
     """
 
     base_nfev: int = 10
-    cand_nfev: int = 8
+    cand_nfev: int = 15
     pre_nfev: int = 5
     f_s: float = 100.0
     out_hz: float = 50.0
