@@ -123,6 +123,13 @@ def main() -> int:
         f"{result['top_candidate']} (significant: {result['top_significant']}).",
         f"Registry effects considered: {len(REGISTRY)}.",
         "",
+        "How the ranking saves time (core/diagnose.py, core/identify.py): the candidate-only pre-fits "
+        "run the integrator at 50 Hz (RankSettings.pre_f_s; held-out scores stay at the bag's rate), "
+        "the leader's two refinements use Broyden updates between finite-difference Jacobians "
+        "(RankSettings.broyden = 2), and the pre-fits are scheduled longest first (a candidate without "
+        "a compiled fast path, here coulomb_friction, simulates many times slower).",
+        "",
+        "",
     ]
     (out / "diagnose.md").write_text("\n".join(md))
     print("\n".join(md))

@@ -86,9 +86,9 @@ HALVING_NOT_REACHED = {
     ),
     "hyperelastic_stiffening": (
         "the refitted baseline absorbs most of the stiffening in k_b (0.107 vs 0.05): held-out "
-        "0.141 vs floor 0.0955 (true model; true baseline 0.71), so at most -32 % is reachable. "
-        "From the start grid of a3, a6 (equation error on a1, a2, a4, a5) the candidate reaches "
-        "the floor: held-out 0.095, -33 %"
+        "0.141 vs floor 0.0955 (the true model: -32 %; true baseline 0.71). Fitted from the "
+        "effect's start grid of a3, a6 (a1, a2, a4, a5 by equation error) the candidate ranks "
+        "first, significant, and reaches the floor: held-out 0.095-0.096, -33 %"
     ),
     **NOT_FOUND,
 }
