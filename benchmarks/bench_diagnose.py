@@ -79,6 +79,7 @@ def main() -> int:
         "diagnose_cpu_s_children": round(cpu_children, 1),
         "diagnose_cpu_s_total": round(cpu_main + cpu_children, 1),
         "ranking_timing_s": {k: round(float(v), 1) for k, v in timing.items()},
+        "prefit_rate": j.get("prefit_rate"),
         "candidate_table": cands,
         "goal_s": 120.0,
         "met": t_diag <= 120.0,
@@ -123,8 +124,11 @@ def main() -> int:
         f"{result['top_candidate']} (significant: {result['top_significant']}).",
         f"Registry effects considered: {len(REGISTRY)}.",
         "",
+        f"Candidate pre-fits integrated at: {result['prefit_rate']}.",
+        "",
         "How the ranking saves time (core/diagnose.py, core/identify.py): the candidate-only pre-fits "
-        "run the integrator at 50 Hz (RankSettings.pre_f_s; held-out scores stay at the bag's rate), "
+        "run the integrator at 50 Hz where that changes the baseline's training cost by at most 2 % "
+        "(RankSettings.pre_f_s, pre_tol; training residuals and held-out scores at the full rate), "
         "the leader's two refinements use Broyden updates between finite-difference Jacobians "
         "(RankSettings.broyden = 2), and the pre-fits are scheduled longest first (a candidate without "
         "a compiled fast path, here coulomb_friction, simulates many times slower).",

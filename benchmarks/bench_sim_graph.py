@@ -20,7 +20,8 @@ Nodes, each its own process over DDS, exactly as ``config/graph_sim.yaml`` start
   config/plant_model.yaml), and the estimate diverges within a second of the controller starting
   (measured: ``--with-pressure``). With ``--with-pressure`` the fast linear map
   (``quasi_static: linear``) gets the stiffness of the controller's initial model.
-* ``pbac`` (soft_control): ``config/pbac.yaml``, the controller's model with the seed's initial
+* ``pbac`` (soft_control): ``config/pbac.yaml`` with ``rt_priority: 30`` (SCHED_FIFO, as a lab runs a
+  controller; ``--pbac-param rt_priority:=0`` for normal priority), the controller's model with the seed's initial
   estimates (0.75, 0.75, 0.45, 0.45, 0.65) x truth, reference eq. 3.61 (``circle_3_61``) with the
   curvature amplitude 15 1/m by default (``--kappa-amp``; the seed's 30 1/m bends the link 111 deg,
   where the tip marker points away from the simulated camera and is hidden by the body's end in
@@ -121,7 +122,8 @@ def run(duration: float, rate: float, state_timeout: float, kappa_amp: float, us
                       "-p", f"a_eps:=[{lk.a_eps_geometric}]", "-p", f"a_kappa:=[{lk.a_kappa_geometric}]"],
         "pbac": [str(bindir / "pbac"), "--ros-args", "--params-file", str(cfg / "pbac.yaml"),
                  "-p", f"model_file:={ctrl_file}", "-p", "reference:=circle_3_61", "-p", f"rate_hz:={rate}",
-                 "-p", f"state_timeout:={state_timeout}", "-p", f"kappa_amp:={kappa_amp}"],
+                 "-p", f"state_timeout:={state_timeout}", "-p", f"kappa_amp:={kappa_amp}",
+                 "-p", "rt_priority:=30"],
     }
     if setpoint is not None:
         cmds["pbac"] += ["-p", "reference:=setpoint", "-p", f"setpoint:={[float(v) for v in setpoint]}"]

@@ -8,6 +8,7 @@ pbac:
   ros__parameters:
     law: pbac                      # pbac | pd_gravity | computed_torque
     rate_hz: 250.0                 # controller timer [Hz]
+    rt_priority: 0                 # SCHED_FIFO priority of the controller process (0: normal; needs rights)
     model_file: ""                 # model file YAML (robot + effects); "" -> /robot_description + baseline guesses
     adapt: [stiffness, payload]    # groups (stiffness, payload, damping, asymmetry) or full names effect.param[i]
     Lambda: [3.0, 3.0, 3.0]        # [1/s]   (seed Example 3.7: 1)

@@ -138,3 +138,15 @@ def test_broyden_updates_fit_with_fewer_simulations() -> None:
     assert br.n_sims < fd.n_sims
     assert br.cost <= 1.05 * fd.cost
     assert np.all(np.isfinite(br.stderr))
+
+
+def test_fit_residuals_match_the_fit_and_change_with_the_rate() -> None:
+    from soft_model.core.identify import fit_residuals
+
+    forced, truth = _truth(6.0, "train", 7)
+    st = FitSettings(f_s=50.0, max_nfev=2, equation_error=False)
+    res = fit(_start(truth.description), [forced], st)
+    r50 = fit_residuals(res.model, [forced], st, res.x0)
+    np.testing.assert_allclose(r50, res.residuals, rtol=0, atol=1e-12)
+    r100 = fit_residuals(res.model, [forced], FitSettings(f_s=100.0), res.x0)
+    assert r100.shape == r50.shape and not np.allclose(r100, r50)

@@ -50,6 +50,8 @@ class PbacParams:
 
     law: str = param("pbac", "control law", choices=("pbac", "pd_gravity", "computed_torque"))
     rate_hz: float = param(250.0, "controller timer rate", unit="Hz", range=(10.0, 2000.0))
+    rt_priority: int = param(0, "run the controller process with SCHED_FIFO at this priority (0: normal; "
+                             "needs CAP_SYS_NICE or an rtprio limit)", range=(0, 99))
     model_file: str = param(
         "", "model file YAML (robot + effects); empty: /robot_description + baseline guesses")
     adapt: tuple[str, ...] = param(("stiffness", "payload"), "estimated parameters: groups or full names")

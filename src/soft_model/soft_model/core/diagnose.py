@@ -26,7 +26,7 @@ import math
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -1124,8 +1124,10 @@ class RankSettings:
         pre_f_s: integrator rate [Hz] of the candidate-only pre-fit (at most ``f_s``; None:
             ``f_s``). The pre-fit ranks the candidates (the leaders are refitted at ``f_s``), and
             every held-out score is simulated at ``f_s`` or the bag's rate; at 50 Hz the
-            trapezoid differs from 100 Hz by ~0.004 nrmse (60 s bag), which adds in quadrature
-            to the model error, at half the cost.
+            trapezoid costs half as much. Used only if it changes the refitted baseline's training
+            cost (the sum of squared residuals) by at most ``pre_tol``; candidates fitted at it get
+            their training residuals (F-test, training cost) recomputed at ``f_s``.
+        pre_tol: see ``pre_f_s`` (fast steps or chirps of 10 Hz need the full rate).
         broyden: Broyden updates between finite-difference Jacobians in the refinements of the
             leaders (identify.FitSettings.broyden); their budget ``cand_nfev`` then buys more
             iterations.
@@ -1145,6 +1147,7 @@ class RankSettings:
     n_refine: int = 1
     restart: bool = True
     pre_f_s: float | None = 50.0
+    pre_tol: float = 0.02
     broyden: int = 2
 
 
@@ -1307,7 +1310,7 @@ def _fit_candidate(args: tuple, n_workers: int = 1) -> dict[str, Any]:
     parameters, starting from ``start`` (the pre-fit's parameters).
     """
     (name, base_spec, train, test, scales_test, rs, base_train_res, p0, e0_test, stage, start) = args
-    from .identify import FitSettings, fit, model_effect_params, switched_off, with_effect
+    from .identify import FitSettings, fit, fit_residuals, model_effect_params, switched_off, with_effect
 
     t0 = time.perf_counter()
     try:
@@ -1364,6 +1367,12 @@ def _fit_candidate(args: tuple, n_workers: int = 1) -> dict[str, Any]:
             )
         e1_test, nr1 = heldout_errors(best.model, test, scales_test, rs.f_s)
         r1 = best.residuals
+        train_cost = best.cost
+        if stage == "pre" and rs.pre_f_s and rs.pre_f_s < rs.f_s:
+            # fitted at the coarse rate: its training residuals at the full rate, like the
+            # baseline's, for the F-test and for comparing training costs with the refinements
+            r1 = fit_residuals(best.model, train, FitSettings(f_s=rs.f_s, out_hz=rs.out_hz), best.x0)
+            train_cost = 0.5 * float(np.sum(r1**2))
         r0 = base_train_res
         if len(r1) != len(r0):
             n = min(len(r1), len(r0))
@@ -1397,7 +1406,7 @@ def _fit_candidate(args: tuple, n_workers: int = 1) -> dict[str, Any]:
             "replaces": [r for r in model_effect_params(base_model) if r not in eff],
             "error": None,
             "elapsed_s": time.perf_counter() - t0,
-            "train_cost": best.cost,
+            "train_cost": train_cost,
             "spec": (model_spec(best.model), typical),
         }
     except Exception as exc:  # noqa: BLE001 - one failing candidate must not stop the ranking
@@ -1514,6 +1523,20 @@ def rank_candidates(
         progress=lambda m, f: progress(f"baseline: {m}", 0.25 * f),
     )
     e0_test, nr0 = heldout_errors(base.model, test, scales_test, settings.f_s)
+    # the coarse pre-fit rate only where it hardly changes the baseline's training residuals
+    pre_note = "full rate"
+    if settings.pre_f_s and settings.pre_f_s < settings.f_s:
+        from .identify import fit_residuals
+
+        fs_c = FitSettings(f_s=settings.pre_f_s, out_hz=settings.out_hz)
+        r_c = fit_residuals(base.model, train, fs_c, base.x0)
+        c_f = float(np.sum(base.residuals**2))
+        dc = abs(float(np.sum(r_c**2)) - c_f) / max(c_f, 1e-300)
+        if dc <= settings.pre_tol:
+            pre_note = f"{settings.pre_f_s:g} Hz (baseline training cost {100 * dc:.1f}% off the full rate)"
+        else:
+            pre_note = f"full rate ({settings.pre_f_s:g} Hz: baseline training cost {100 * dc:.0f}% off)"
+            settings = replace(settings, pre_f_s=None)
     t_base = time.perf_counter()
     p0 = base.n_params + base.n_x0
     base_spec = model_spec(base.model)
@@ -1564,6 +1587,7 @@ def rank_candidates(
         "baseline_params": base.n_params,
         "baseline_fit_warnings": base.warnings,
         "elapsed_s": time.perf_counter() - t0,
+        "prefit_rate": pre_note,
         "timing_s": {
             "baseline_refit": t_base - t0,
             "candidate_prefits": t_pre - t_base,

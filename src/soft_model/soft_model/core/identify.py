@@ -1458,6 +1458,32 @@ def _uncertainty(
 # ----------------------------------------------------------------------------------------------
 
 
+def fit_residuals(
+    model: Any,
+    exps: Sequence[Experiment],
+    settings: FitSettings = FitSettings(),
+    x0: Sequence[tuple[np.ndarray, np.ndarray]] | None = None,
+) -> np.ndarray:
+    """The normalized output-error residuals (N,) of ``model`` exactly as :func:`fit` stacks them
+    (same subsampling, segments, weights) at ``settings.f_s``, from the initial states ``x0``
+    (``FitResult.x0``: per experiment (q0, qd0)) if given, else from the filtered measurements.
+
+    E.g. a model fitted at a coarse integrator rate, evaluated at the full one.
+    """
+    m = coarse_model(model, settings.n_s_per_link)
+    nq = m.description.nq
+    scales = experiment_scales(exps, nq)
+    segs, _free, _vals = _prepare_segments(m, exps, settings, scales)
+    if x0 is not None:
+        for s in segs:
+            if s.first:
+                s.q0 = np.asarray(x0[s.exp_index][0], float).copy()
+                s.qd0 = np.asarray(x0[s.exp_index][1], float).copy()
+    spec = param_spec(m)
+    prob = _Problem(m, spec, segs, scales, settings, m.description.total_length)
+    return np.asarray(prob.residuals(spec.theta0))
+
+
 def simulate_experiment(
     model: Any,
     exp: Experiment,

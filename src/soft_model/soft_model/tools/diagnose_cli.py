@@ -93,6 +93,8 @@ def model_json(
         out["ranking_elapsed_s"] = rank_info.get("elapsed_s")
         if rank_info.get("timing_s"):
             out["ranking_timing_s"] = rank_info["timing_s"]
+        if rank_info.get("prefit_rate"):
+            out["prefit_rate"] = rank_info["prefit_rate"]
     return _clean(out)
 
 
