@@ -20,13 +20,14 @@ Nodes, each its own process over DDS, exactly as ``config/graph_sim.yaml`` start
   config/plant_model.yaml), and the estimate diverges within a second of the controller starting
   (measured: ``--with-pressure``). With ``--with-pressure`` the fast linear map
   (``quasi_static: linear``) gets the stiffness of the controller's initial model.
-* ``pbac`` (soft_control): ``config/pbac.yaml`` with ``rt_priority: 30`` (SCHED_FIFO, as a lab runs a
-  controller; ``--pbac-param rt_priority:=0`` for normal priority), the controller's model with the
-  seed's initial estimates (0.75, 0.75, 0.45, 0.45, 0.65) x truth, reference eq. 3.61
-  (``circle_3_61``) with the curvature amplitude 15 1/m by default (``--kappa-amp``; the seed's 30 1/m bends the link 111 deg,
-  where the tip marker points away from the simulated camera and is hidden by the body's end in
-  about half of the headings: the camera then cannot measure the elongation; at 15 1/m (56 deg) the
-  marker is found in every frame, measured offline with the renderer).
+* ``pbac`` (soft_control): ``config/pbac.yaml`` with ``rt_priority: 30`` (SCHED_FIFO, as a lab
+  runs a controller; ``--pbac-param rt_priority:=0`` for normal priority), the controller's model
+  with the seed's initial estimates (0.75, 0.75, 0.45, 0.45, 0.65) x truth, reference eq. 3.61
+  (``circle_3_61``) with the curvature amplitude 15 1/m by default (``--kappa-amp``). The seed's
+  30 1/m bends the link 111 deg, where the tip marker points away from the simulated camera and is
+  hidden by the body's end in about half of the headings, so the camera cannot measure the
+  elongation there; at 15 1/m (56 deg) the marker is found in every frame (measured offline with
+  the renderer).
 
 Measured (second half of the run = steady state):
 
