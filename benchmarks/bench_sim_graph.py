@@ -27,7 +27,7 @@ Nodes, each its own process over DDS, exactly as ``config/graph_sim.yaml`` start
   30 1/m bends the link 111 deg, where the tip marker points away from the simulated camera and is
   hidden by the body's end in about half of the headings, so the camera cannot measure the
   elongation there; at 15 1/m (56 deg) the marker is found in every frame (measured offline with
-  the renderer).
+  the renderer: ``--camera-check``).
 
 Measured (second half of the run = steady state):
 
@@ -287,6 +287,41 @@ def _plot(res: dict, t: np.ndarray, q: np.ndarray, qd: np.ndarray, te: np.ndarra
     plt.close(fig)
 
 
+def camera_check(amplitudes: tuple[float, ...] = (10.0, 15.0, 20.0, 25.0, 30.0), t_end: float = 8.0) -> dict:
+    """Offline (no ROS): on the eq. 3.61 circle of each curvature amplitude [1/m], the fraction of
+    rendered frames of the default simulated camera in which the tip marker is measured, and the
+    estimator's errors (pipeline of soft_perception, 30 Hz frames)."""
+    from soft_model.core.description import trunk_description
+    from soft_model.core.dynamics import Body
+    from soft_perception.core.pipeline import Pipeline, PipelineConfig
+    from soft_perception.core.quasi_static import LinearQuasiStatic
+    from soft_perception.core.simulate import SensorSimulator, run_pipeline
+
+    desc = trunk_description()
+    chain = Body.from_description(desc)
+    qs = LinearQuasiStatic.from_description(desc, k_e=13.0, k_b=0.06)
+    out = {}
+    for amp in amplitudes:
+        def q_of_t(t: np.ndarray, a: float = amp) -> np.ndarray:
+            t = np.asarray(t)
+            return np.stack([0.04 + 0.01 * np.sin(t), a * np.sin(t), a * np.cos(t)], axis=-1)
+
+        sim = SensorSimulator(chain, plant_qs=qs, seed=0)
+        pipe = Pipeline(chain, PipelineConfig(), intr=sim.intr, quasi_static=qs)
+        res = run_pipeline(pipe, sim, q_of_t, t_end)
+        m = res.t > 2.0
+        fm = res.is_frame & m
+        meas = np.linalg.norm(res.tip_meas[fm] - res.tip_true[fm], axis=1)
+        e = res.q_est[m] - res.q_true[m]
+        out[f"{amp:g}"] = {
+            "bending_deg": float(np.degrees(amp * desc.links[0].length * 1.04)),
+            "tip_marker_missing_fraction": float(np.mean(~np.isfinite(meas))),
+            "elongation_rms": float(np.sqrt(np.mean(e[:, 0] ** 2))),
+            "curvature_rms": float(np.sqrt(np.mean(e[:, 1:] ** 2))),
+        }
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--duration", type=float, default=60.0, help="recorded time after the loop closed [s]")
@@ -299,8 +334,15 @@ def main() -> int:
     for k in ("plant", "estimator", "pbac"):
         ap.add_argument(f"--{k}-param", action="append", default=[], metavar="NAME:=VALUE",
                         help=f"extra parameter of the {k} node (repeatable)")
+    ap.add_argument("--camera-check", action="store_true",
+                    help="only the offline check of the tip marker's visibility vs the amplitude (no ROS)")
     args = ap.parse_args()
     OUT.mkdir(parents=True, exist_ok=True)
+    if args.camera_check:
+        chk = camera_check()
+        (OUT / "sim_graph_camera_check.json").write_text(json.dumps(chk, indent=2) + "\n")
+        print(json.dumps(chk, indent=2))
+        return 0
     load0 = list(os.getloadavg())
     extra = {"plant": args.plant_param, "estimator": args.estimator_param, "pbac": args.pbac_param}
     res = run(args.duration, args.rate, args.state_timeout, args.kappa_amp, args.with_pressure, extra=extra)
