@@ -688,6 +688,37 @@ def solve_dense(J, half, e):
 
 
 @njit(cache=True)
+def _residual(nx, w, base, fw, half, scale, rtol, atol, e):
+    """Trapezoid residual e = w - base - h/2 f(w) (in place) and its largest scaled size (nan-safe)."""
+    r = 0.0
+    for a in range(nx):
+        e[a] = w[a] - base[a] - half * fw[a]
+        sc = max(abs(w[a]), scale[a])
+        ra = abs(e[a]) / (atol + rtol * sc)
+        if ra > r or ra != ra:
+            r = ra
+    return r
+
+
+@njit(cache=True)
+def _accept(nx, w, fw, x, f, scale, stats, it):
+    """Take the converged iterate w (and f(w)) as the new state; -1 (state unchanged) if not finite."""
+    for a in range(nx):
+        if not np.isfinite(w[a]):
+            stats[4] = 1
+            return -1
+    for a in range(nx):
+        x[a] = w[a]
+        f[a] = fw[a]
+        if abs(w[a]) > scale[a]:
+            scale[a] = abs(w[a])
+    stats[0] += it
+    if it > stats[1]:
+        stats[1] = it
+    return it
+
+
+@njit(cache=True)
 def step_relinearized(B, E, P, nq, nb, nx, t1, h, u1, x, f, scale, tol, max_it, rebuild, use_kg, W, stats):
     """One trapezoid step like ``step_kernel``, the Newton matrix re-linearized at every iterate.
 
@@ -721,13 +752,7 @@ def step_relinearized(B, E, P, nq, nb, nx, t1, h, u1, x, f, scale, tol, max_it, 
     while True:
         it += 1
         _eval_t(B, E, P, nq, nb, t1, w, u1, W, fw)
-        r = 0.0
-        for a in range(nx):
-            e[a] = w[a] - base[a] - half * fw[a]
-            sc = max(abs(w[a]), scale[a])
-            ra = abs(e[a]) / (atol + rtol * sc)
-            if ra > r or ra != ra:
-                r = ra
+        r = _residual(nx, w, base, fw, half, scale, rtol, atol, e)
         if r <= 1.0:
             break
         if it >= max_it:
@@ -738,19 +763,7 @@ def step_relinearized(B, E, P, nq, nb, nx, t1, h, u1, x, f, scale, tol, max_it, 
             return -1
         for a in range(nx):
             w[a] -= relax * d[a]
-    for a in range(nx):
-        if not np.isfinite(w[a]):
-            stats[4] = 1
-            return -1
-    for a in range(nx):
-        x[a] = w[a]
-        f[a] = fw[a]
-        if abs(w[a]) > scale[a]:
-            scale[a] = abs(w[a])
-    stats[0] += it
-    if it > stats[1]:
-        stats[1] = it
-    return it
+    return _accept(nx, w, fw, x, f, scale, stats, it)
 
 
 @njit(cache=True)
@@ -782,13 +795,7 @@ def step_kernel(B, E, P, nq, nb, nx, t1, h, u1, x, f, scale, tol, max_it, rebuil
     while True:
         it += 1
         _eval_t(B, E, P, nq, nb, t1, w, u1, W, fw)
-        r = 0.0
-        for a in range(nx):
-            e[a] = w[a] - base[a] - half * fw[a]
-            sc = max(abs(w[a]), scale[a])
-            ra = abs(e[a]) / (atol + rtol * sc)
-            if ra > r or ra != ra:
-                r = ra
+        r = _residual(nx, w, base, fw, half, scale, rtol, atol, e)
         if r <= 1.0:
             break
         if it >= max_it:
@@ -804,19 +811,7 @@ def step_kernel(B, E, P, nq, nb, nx, t1, h, u1, x, f, scale, tol, max_it, rebuil
             for b in range(nx):
                 acc += Hinv[a, b] * e[b]
             w[a] -= relax * acc
-    for a in range(nx):
-        if not np.isfinite(w[a]):
-            stats[4] = 1
-            return -1
-    for a in range(nx):
-        x[a] = w[a]
-        f[a] = fw[a]
-        if abs(w[a]) > scale[a]:
-            scale[a] = abs(w[a])
-    stats[0] += it
-    if it > stats[1]:
-        stats[1] = it
-    return it
+    return _accept(nx, w, fw, x, f, scale, stats, it)
 
 
 @njit(cache=True)

@@ -494,6 +494,25 @@ class TrapezoidStepper:
         self._python_jacobian()
         return _fast.solve_dense(self.J, 0.5 * h, np.ascontiguousarray(e, dtype=float))
 
+    def _residual(self, w: np.ndarray, base: np.ndarray, fw: np.ndarray, half: float, rtol: float,
+                  atol: float) -> float:
+        """Trapezoid residual ``self._e = w - base - h/2 f(w)`` and its largest scaled size."""
+        e = self._e
+        np.subtract(w, base, out=e)
+        e -= half * fw
+        return float(np.max(np.abs(e) / (atol + rtol * np.maximum(np.abs(w), self.scale))))
+
+    def _accept(self, w: np.ndarray, fw: np.ndarray, it: int, t1: float) -> None:
+        """Take the iterate w (and f(w)) as the new state; FloatingPointError if it is not finite."""
+        if not np.all(np.isfinite(w)):
+            self.stats[4] = 1
+            raise FloatingPointError(f"simulate: the trapezoid diverged at t = {t1:g} s (try a higher f_s)")
+        self.x[:] = w
+        self.f[:] = fw
+        np.maximum(self.scale, np.abs(self.x), out=self.scale)
+        self.stats[0] += it
+        self.stats[1] = max(int(self.stats[1]), it)
+
     def _step_python_relin(self, t1: float, h: float, u: np.ndarray, rebuild: bool) -> None:
         st = self.settings
         rtol, atol, relax = st.rtol, st.atol, st.relax
@@ -505,13 +524,10 @@ class TrapezoidStepper:
         base += x
         w = x + self._solve_here(h, h * f)
         it = 0
-        scale = self.scale
         while True:
             it += 1
             fw = evaluate(self.model, self.ws, t1, w, u)
-            np.subtract(w, base, out=e)
-            e -= half * fw
-            r = float(np.max(np.abs(e) / (atol + rtol * np.maximum(np.abs(w), scale))))
+            r = self._residual(w, base, fw, half, rtol, atol)
             if r <= 1.0:
                 break
             if it >= self._max_it:
@@ -520,14 +536,7 @@ class TrapezoidStepper:
             if not np.isfinite(r):
                 break
             w -= relax * self._solve_here(h, e)
-        if not np.all(np.isfinite(w)):
-            self.stats[4] = 1
-            raise FloatingPointError(f"simulate: the trapezoid diverged at t = {t1:g} s (try a higher f_s)")
-        x[:] = w
-        f[:] = fw
-        np.maximum(scale, np.abs(x), out=scale)
-        self.stats[0] += it
-        self.stats[1] = max(int(self.stats[1]), it)
+        self._accept(w, fw, it, t1)
 
     def _step_python(self, t1: float, h: float, u: np.ndarray, rebuild: bool) -> None:
         if self._relin:
@@ -547,13 +556,10 @@ class TrapezoidStepper:
         it = 0
         prev = np.inf
         refreshed = False
-        scale = self.scale
         while True:
             it += 1
             fw = evaluate(self.model, self.ws, t1, w, u)
-            np.subtract(w, base, out=e)
-            e -= half * fw
-            r = float(np.max(np.abs(e) / (atol + rtol * np.maximum(np.abs(w), scale))))
+            r = self._residual(w, base, fw, half, rtol, atol)
             if r <= 1.0:
                 break
             if it >= self._max_it:
@@ -565,14 +571,7 @@ class TrapezoidStepper:
                 self.stats[3] += 1
             prev = r
             w -= relax * (self.Hinv @ e)
-        if not np.all(np.isfinite(w)):
-            self.stats[4] = 1
-            raise FloatingPointError(f"simulate: the trapezoid diverged at t = {t1:g} s (try a higher f_s)")
-        x[:] = w
-        f[:] = fw
-        np.maximum(scale, np.abs(x), out=scale)
-        self.stats[0] += it
-        self.stats[1] = max(int(self.stats[1]), it)
+        self._accept(w, fw, it, t1)
 
     def run(
         self, t_grid: np.ndarray, Ug: np.ndarray, progress: ProgressFn | None = None
