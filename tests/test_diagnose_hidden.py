@@ -84,12 +84,6 @@ HALVING_NOT_REACHED = {
         "(r_eps 0.020, r_kappa 2.8e-6), held-out 0.159, -26 %. With RankSettings(cand_nfev=15) "
         "it reaches the floor: tau 0.249 s, k_b 0.0500, r_kappa 3.0e-7, held-out 0.0863, -61 %"
     ),
-    "hyperelastic_stiffening": (
-        "the refitted baseline absorbs most of the stiffening in k_b (0.107 vs 0.05): held-out "
-        "0.141 vs floor 0.0955 (the true model: -32 %; true baseline 0.71). Fitted from the "
-        "effect's start grid of a3, a6 (a1, a2, a4, a5 by equation error) the candidate ranks "
-        "first, significant, and reaches the floor: held-out 0.095-0.096, -33 %"
-    ),
     **NOT_FOUND,
 }
 

@@ -39,7 +39,7 @@ def test_standard_programme_is_unchanged() -> None:
     t_ref, U_ref = pr.signal()
     t, U = mb.programme("train")
     assert np.array_equal(t, t_ref) and np.array_equal(U, U_ref)
-    for e in ("none", "hyperelastic_stiffening", "viscoelastic_creep", "sensor_bias", "sensor_misalignment"):
+    for e in ("none", "viscoelastic_creep", "sensor_bias", "sensor_misalignment"):
         assert mb.DESIGN.get(e, "standard") == "standard"
 
 

@@ -100,6 +100,15 @@ DESIGN_NOTES: dict[str, str] = {
         "across gravity (40-45 kPa) with releases into free oscillation, heading sweeps at large bending, "
         "elongation steps. Mass 30 g (a marker plate with a camera target or a small gripper)"
     ),
+    "hyperelastic_stiffening": (
+        "programme `staircase`: single-bellow pressure staircases, heading sweeps and an elongation "
+        "staircase; train climbs to large bends (12-50 kPa on bellows 1 and 2, sweeps to 40 kPa), val "
+        "stays mostly at small bends (40 kPa once, then 20-4 kPa on bellows 3 and 2, sweeps of 2-16 "
+        "kPa): the regimes a researcher checks a stiffness law on. In the standard programme most bends "
+        "sit near one level, where a refitted constant k_b (0.107 instead of 0.05) absorbs the "
+        "stiffening; fitted on large bends, a constant k_b is about twice too stiff at small ones "
+        "(k_b is 0.05 N m/rad at rest). True alpha unchanged"
+    ),
     "coulomb_friction": (
         "programme `slow`: slow ramps up and down (hysteresis), holds after the ramps (stick phases), "
         "small-amplitude ramps inside the stick band, elongation ramps. True mu unchanged (stick band "
@@ -206,10 +215,11 @@ DESIGN: dict[str, str] = {
     "radial_asymmetry": "heading",
     "tip_payload": "payload",
     "coulomb_friction": "slow",
+    "hyperelastic_stiffening": "staircase",
 }
 """Experiment design (input programme) of the bags of an effect; the others use "standard"."""
 
-DESIGNS = ("standard", "dynamic", "heading", "payload", "slow")
+DESIGNS = ("standard", "dynamic", "heading", "payload", "slow", "staircase")
 
 KNOWN_PAYLOAD: dict[str, float] = {"actuator_lag": 0.05}
 """Declared (known) tip mass [kg] of the experiment per hidden effect (robot.payload_mass)."""
@@ -241,6 +251,12 @@ def programme(kind: str, duration: float = 30.0, design: str = "standard") -> tu
 
     slow (coulomb_friction): slow ramps up and down (hysteresis), holds after the ramps (stick
     phases), small-amplitude ramps (inside the stick band), elongation ramps.
+
+    staircase (hyperelastic_stiffening): single-bellow pressure staircases (each level held until
+    the robot rests), heading sweeps, an elongation staircase; train climbs to large bends (12-50 kPa,
+    sweeps to 40 kPa), val stays mostly at small bends (40 kPa once, then 20-4 kPa, sweeps of 2-16
+    kPa): a strain-dependent stiffness makes the bend per kPa shrink with the level, so a constant
+    k_b fitted on large bends is too stiff at small ones.
 
     Returns (t (T,) [s] at 1 kHz, pressures (T, 3) [Pa]).
     """
@@ -370,6 +386,23 @@ def programme(kind: str, duration: float = 30.0, design: str = "standard") -> tu
         pr.ramp(2.5 * s, z, [25 * k] * 3).hold(1.5 * s, [25 * k] * 3).ramp(2.5 * s, [25 * k] * 3, z)
         pr.hold(1.0 * s, z).ramp(2.0 * s, z, b2).hold(1.0 * s, b2).ramp(1.0 * s, b2, [0, 15 * k, 0])
         pr.hold(1.0 * s, [0, 15 * k, 0]).ramp(1.5 * s, [0, 15 * k, 0], z).hold(1.0 * s, z)
+    elif design == "staircase":
+        up = kind == "train"
+        lv = [12, 20, 28, 36, 44, 50] if up else [40, 20, 14, 10, 7, 4]
+        bellows = (0, 1) if up else (2, 1)
+        pr.hold(0.5 * s, z)
+        for b in bellows:
+            pr.steps(0.9 * s, [[lvl * k if j == b else 0.0 for j in range(3)] for lvl in lv] + [z])
+        if up:
+            pr.sweep(4.0 * s, 2 * k, 10 * k, 0.5 / s, 1.0, 1.0 / s)
+            pr.sweep(5.0 * s, 10 * k, 40 * k, 0.4 / s, 1.0, 1.0 / s)
+        else:
+            pr.sweep(5.0 * s, 2 * k, 16 * k, 0.35 / s, -1.0, 1.0 / s)
+            pr.sweep(5.0 * s, 5 * k, 35 * k, 0.45 / s, -1.0, 1.0 / s)
+        pr.hold(0.5 * s, z)
+        elong = (8, 16, 24, 32, 40) if up else (36, 20, 12, -10)
+        pr.steps(0.8 * s, [[v * k] * 3 for v in elong] + [z])
+        pr.hold(30.0 * s - pr.t_end, z)  # rest until the common duration
     else:
         b3, b12 = [0, 0, 35 * k], [20 * k, 20 * k, 0]
         pr.hold(1.0 * s, z).ramp(3.0 * s, z, b3).hold(1.5 * s, b3).ramp(3.0 * s, b3, z).hold(1.5 * s, z)
