@@ -57,15 +57,6 @@ def _rank(effect: str) -> tuple[list, dict]:
 # the hidden effect. Not found at all (the fitted baseline absorbs the hidden effect, the bag hardly
 # shows it, or the candidate fit does not converge within its budget) ...
 NOT_FOUND = {
-    "tip_payload": (
-        "mounted horizontally (bags/README.md; hanging down the baseline absorbs it): floor 0.044, "
-        "true baseline 0.283, refitted baseline 0.099 held-out: it scales k_b, a_kappa, r_kappa "
-        "down 8x (k_b 0.0059) so that the body's own weight mimics the payload's. sensor_bias "
-        "(-52 %, significant) ranks first: its candidate-only pre-fit has the lower training cost, "
-        "tip_payload's collapses to 7e-6 kg and only the leader is refined (n_refine=1). With "
-        "RankSettings(n_refine=2) tip_payload ranked first, significant, -58 % (mass 19 g) with "
-        "diagnose.py as of 05:35 UTC; not with the pre-fit of 05:46 (pre-fits then score F p=1)"
-    ),
     "coulomb_friction": (
         "not reproducible from the bag's inputs: with slow ramps, holds and small-amplitude ramps "
         "the true model scores 0.1006 held-out, the true baseline 0.0998. The friction moves the "

@@ -1131,6 +1131,11 @@ class RankSettings:
         broyden: Broyden updates between finite-difference Jacobians in the refinements of the
             leaders (identify.FitSettings.broyden); their budget ``cand_nfev`` then buys more
             iterations.
+        suspect_p, n_suspect: besides the leaders, up to ``n_suspect`` candidates whose pre-fit
+            the training data support (F-test p < ``suspect_p``) but that are not significant are
+            refitted from the start values: the training data say the effect matters, the
+            held-out check says its pre-fit does not help, the signature of a pre-fit stopped in a
+            poor minimum (e.g. a tip mass collapsed to zero while the sag was absorbed elsewhere).
     """
 
     base_nfev: int = 10
@@ -1149,6 +1154,8 @@ class RankSettings:
     pre_f_s: float | None = 50.0
     pre_tol: float = 0.02
     broyden: int = 2
+    suspect_p: float = 0.05
+    n_suspect: int = 1
 
 
 def candidate_names(model: Any, registry: Mapping[str, Any] | None = None) -> list[str]:
@@ -1547,11 +1554,16 @@ def rank_candidates(
     # refine the leaders: all parameters refitted for the best few (by training cost)
     ranked = sorted([r for r in results if r["error"] is None], key=lambda r: r["train_cost"])
     lead = [r for r in ranked[: settings.n_refine]]
-    if lead:
+    suspects = [
+        r for r in ranked[settings.n_refine :]
+        if not r["significant"] and r["evidence"].get("p_value", 1.0) < settings.suspect_p
+    ][: settings.n_suspect]
+    if lead or suspects:
+        start_spec = model_spec(model)
         jobs2 = [(r["effect"], base_spec, *common, "full", r["spec"]) for r in lead]
         if settings.restart:
-            start_spec = model_spec(model)
             jobs2 += [(r["effect"], base_spec, *common, "restart", start_spec) for r in lead]
+        jobs2 += [(r["effect"], base_spec, *common, "restart", start_spec) for r in suspects]
         refined = _run_jobs(jobs2, settings.n_workers, progress, 0.75, 0.25)
         by: dict[str, dict[str, Any]] = {}
         for r in refined:
