@@ -66,15 +66,8 @@ NOT_FOUND = {
     ),
 }
 # ... and found first and significant, but adding it lowers the validation nrmse by less than half
-# because the converged baseline absorbs part of it
+# (none at present: the experiments of bags/README.md expose every other effect)
 HALVING_NOT_REACHED = {
-    "actuator_lag": (
-        "fast steps and chirps with a declared 50 g tip mass (bags/README.md): floor 0.086, "
-        "refitted baseline 0.220 held-out (r_kappa 280x). Refined from the start values the "
-        "candidate stops at its budget (cand_nfev 8): tau 0.239 s but damping still 7-10x "
-        "(r_eps 0.020, r_kappa 2.8e-6), held-out 0.159, -26 %. With RankSettings(cand_nfev=15) "
-        "it reaches the floor: tau 0.249 s, k_b 0.0500, r_kappa 3.0e-7, held-out 0.0863, -61 %"
-    ),
     **NOT_FOUND,
 }
 
