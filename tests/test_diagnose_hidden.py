@@ -97,7 +97,8 @@ def test_adding_hidden_effect_halves_validation_error(effect: str) -> None:
     cands, info = _rank(effect)
     mine = next(c for c in cands if c.effect == effect)
     print(f"{effect}: rank {cands.index(mine) + 1}, error_reduction {mine.error_reduction:+.3f}, "
-          f"significant {mine.significant}, held-out {info['baseline_nrmse_heldout']:.4f} -> {mine.nrmse_test:.4f}")
+          f"significant {mine.significant}, held-out {info['baseline_nrmse_heldout']:.4f} -> "
+          f"{mine.nrmse_test:.4f}")
     assert mine.error_reduction >= 0.5, (mine.error_reduction, info["baseline_nrmse_heldout"])
 
 
