@@ -35,7 +35,15 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import fast as _fast
-from .model import ModelWorkspace, SoftModel, evaluate, gravity_stiffness, inverse, newton_jacobian
+from .model import (
+    ModelWorkspace,
+    SoftModel,
+    assemble_newton_jacobian,
+    evaluate,
+    gravity_stiffness,
+    inverse,
+    newton_jacobian,
+)
 
 METHODS = ("trapezoid", "reference")
 NEWTON = ("relinearized", "frozen")
@@ -472,21 +480,7 @@ class TrapezoidStepper:
             if s is not None and G is not None:
                 Fz = np.zeros((nq, nx)) if Fz is None else Fz
                 Fz[:, s] += G
-        Minv = inverse(ws.M_total)
-        J[:nq, nq : 2 * nq] = np.eye(nq)
-        J[nq : 2 * nq, :nq] = -Minv @ K
-        J[nq : 2 * nq, nq : 2 * nq] = -Minv @ D
-        if nx > 2 * nq and Fz is not None:
-            J[nq : 2 * nq, 2 * nq :] = Minv @ Fz[:, 2 * nq :]
-        for e, s in ws._stateful:
-            ctx.z = x[s]
-            jac = e.state_jacobians(ctx)
-            if jac is not None:
-                Aq, Aqd, Az = jac
-                J[s, :nq] = Aq
-                J[s, nq : 2 * nq] = Aqd
-                J[s, s] = Az
-        return J
+        return assemble_newton_jacobian(ws, J, K, D, Fz)
 
     def _solve_here(self, h: float, e: np.ndarray) -> np.ndarray:
         """(I - h/2 J)^-1 e with J the Newton matrix at the last evaluated state (Python path of

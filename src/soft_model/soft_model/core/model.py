@@ -391,11 +391,23 @@ def newton_jacobian(
     for _inp, s in ws._inputs:
         if s is not None and G is not None:
             Fz[:, s] += G
+    return assemble_newton_jacobian(ws, J, K, D, Fz)
+
+
+def assemble_newton_jacobian(
+    ws: ModelWorkspace, J: np.ndarray, K: np.ndarray, D: np.ndarray, Fz: np.ndarray | None
+) -> np.ndarray:
+    """Fill J (nx, nx) (zeroed by the caller) from K, D (nq, nq), dF/dz Fz (nq, nx) or None and the
+    stateful effects' ``state_jacobians`` at the workspace's last evaluated state (see
+    :func:`newton_jacobian`); returns J."""
+    nq = K.shape[0]
+    nx = J.shape[0]
+    ctx, x = ws.ctx, ws.x
     Minv = inverse(ws.M_total)
     J[:nq, nq : 2 * nq] = np.eye(nq)
     J[nq : 2 * nq, :nq] = -Minv @ K
     J[nq : 2 * nq, nq : 2 * nq] = -Minv @ D
-    if nx > 2 * nq:
+    if nx > 2 * nq and Fz is not None:
         J[nq : 2 * nq, 2 * nq :] = Minv @ Fz[:, 2 * nq :]
     for e, s in ws._stateful:
         ctx.z = x[s]
