@@ -25,9 +25,10 @@ def test_sim_graph_tracks_a_setpoint_through_the_estimator() -> None:
 
     # the controller starts from the true parameters: adaptation from the seed's estimates takes longer
     # than a CI test (eq. 3.61 from those estimates: benchmarks/bench_sim_graph.py);
-    # state_timeout 0.3 s: the loop's safety is tested on its own (src/soft_control/test); here a
-    # scheduler hiccup of the CI machine must not end the tracking run
-    res = run(duration=16.0, rate=250.0, state_timeout=0.3, kappa_amp=15.0, use_pressure=False,
+    # state_timeout 1 s: the loop's safety is tested on its own (src/soft_control/test); here a
+    # scheduler hiccup of the CI machine (a 0.34 s gap of /joint_states was seen once in a fresh
+    # clone) must not end the tracking run
+    res = run(duration=16.0, rate=250.0, state_timeout=1.0, kappa_amp=15.0, use_pressure=False,
               setpoint=[0.035, 12.0, -6.0], plot=False, exact_model=True)
     assert "error" not in res, res
     assert not res["faults"], res["faults"]
