@@ -123,6 +123,7 @@ def _make_node_class() -> type:
             self.last_anchor = 0.0
             self.window = ErrorWindow(self.nq, p.error_window)
             self.anchors = 0
+            self.divergences = 0
             self._output = model_output
             self._cv = cv
             self._JointState, self._Float64 = JointState, Float64
@@ -175,8 +176,15 @@ def _make_node_class() -> type:
             ):
                 self._anchor(t)
             assert self.stepper is not None
-            for _ in range(self.p.substeps):
-                self.stepper.step(self.u)
+            try:
+                for _ in range(self.p.substeps):
+                    self.stepper.step(self.u)
+            except FloatingPointError as exc:
+                # the model diverged on the measured inputs: that is a finding, not a reason to stop
+                # the graph; start again from the latest measurement
+                self.divergences += 1
+                self.get_logger().warning(f"{exc}; re-anchored to the measurement", throttle_duration_sec=5.0)
+                self._anchor(t)
             x = self.stepper.x
             q, qd = x[: self.nq], x[self.nq : 2 * self.nq]
             y = np.asarray(self._output(self.model, q), float)
