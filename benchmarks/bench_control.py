@@ -77,6 +77,16 @@ def _status(m: object) -> dict:
     return {kv.key: kv.value for kv in st.values} | {"level": level, "message": st.message}
 
 
+def _isolated_env(tmp: Path) -> dict[str, str]:
+    """Environment of the benchmark's nodes (random ROS_DOMAIN_ID, localhost, logs in tmp), also set
+    for this process so that its probe node joins the same domain."""
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(random.randint(100, 200)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_LOG_DIR=str(tmp / "log"))
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR")})
+    return env
+
+
 def _write_models(tmp: Path) -> tuple[Path, Path]:
     from soft_control.core.scenarios import ALPHA_SI, INITIAL_RATIO, PAYLOAD_KG, example_effects
     from soft_model.core.description import trunk_description
@@ -105,10 +115,7 @@ def ros_loop(duration: float, rate: float) -> dict:
     from soft_model.core.kinematics import tip_position
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_control_"))
-    env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(random.randint(100, 200)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_LOG_DIR=str(tmp / "log"))
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR")})
+    env = _isolated_env(tmp)
     plant_file, ctrl_file = _write_models(tmp)
     bindir = Path(sys.executable).parent
     if (bindir / "plant").exists():

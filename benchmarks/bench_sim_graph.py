@@ -46,7 +46,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -57,7 +56,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_control import _status, _write_models  # noqa: E402
+from bench_control import _isolated_env, _status, _write_models  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "benchmarks" / "results"
@@ -95,10 +94,7 @@ def run(duration: float, rate: float, state_timeout: float, kappa_amp: float, us
     from soft_model.core.kinematics import tip_position
 
     tmp = Path(tempfile.mkdtemp(prefix="bench_sim_graph_"))
-    env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(random.randint(100, 200)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               ROS_LOG_DIR=str(tmp / "log"))
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_LOG_DIR")})
+    env = _isolated_env(tmp)
     plant_file, ctrl_file = _write_models(tmp)
     if exact_model:
         ctrl_file = plant_file
