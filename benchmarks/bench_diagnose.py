@@ -131,7 +131,7 @@ def main() -> int:
         "(RankSettings.pre_f_s, pre_tol; training residuals and held-out scores at the full rate), "
         "the leader's two refinements use Broyden updates between finite-difference Jacobians "
         "(RankSettings.broyden = 2), and the pre-fits are scheduled longest first (a candidate without "
-        "a compiled fast path, here coulomb_friction, simulates many times slower).",
+        "a compiled fast path, e.g. a user's effect, simulates many times slower).",
         "",
         "",
     ]

@@ -52,19 +52,10 @@ def _rank(effect: str) -> tuple[list, dict]:
     return rank_candidates(start, exps, None, RankSettings(n_workers=2))
 
 
-# Measured on these bags (report of issue 6). Known limitations, kept visible as xfail. "floor" is
-# the held-out nrmse of the true model (noise only), "true baseline" that of the true model without
-# the hidden effect. Not found at all (the fitted baseline absorbs the hidden effect, the bag hardly
-# shows it, or the candidate fit does not converge within its budget) ...
-NOT_FOUND = {
-    "coulomb_friction": (
-        "not reproducible from the bag's inputs: with slow ramps, holds and small-amplitude ramps "
-        "the true model scores 0.1006 held-out, the true baseline 0.0998. The friction moves the "
-        "curvature by 0.22 / 0.26 1/m rms, but the true model driven by the measured (100 Pa "
-        "noise) instead of the clean pressures moves by as much (0.23 / 0.26 1/m; 0.36 / 0.13 "
-        "with the noise low-passed at 5 Hz): the smoothed stick phases amplify input noise"
-    ),
-}
+# Known limitations, kept visible as xfail with their measured reason (none at present). Not found
+# at all (the fitted baseline absorbs the hidden effect, the bag hardly shows it, or the candidate
+# fit does not converge within its budget) ...
+NOT_FOUND: dict[str, str] = {}
 # ... and found first and significant, but adding it lowers the validation nrmse by less than half
 # (none at present: the experiments of bags/README.md expose every other effect)
 HALVING_NOT_REACHED = {

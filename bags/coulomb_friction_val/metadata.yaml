@@ -4,10 +4,11 @@ rosbag2_bagfile_information:
   custom_data:
     hidden_effect: coulomb_friction
     note: 'SIMULATED data (soft-make-bags), not a recording. Hidden effect: coulomb_friction
-      (dry friction (mu 0.02 J, 1.5e-4 N m^2)). Programme: val. True model effects:
-      {"gravity": {}, "linear_elasticity": {"k_e": [15.0], "k_b": [0.05]}, "rayleigh_damping":
-      {"r_eps": [0.003], "r_kappa": [3e-07]}, "pneumatic_actuation": {"a_eps": [6.5e-06],
-      "a_kappa": [8e-08]}, "coulomb_friction": {"mu": [[0.02, 0.00015, 0.00015]]}}'
+      (dry friction with pre-sliding (mu 0.04 J, 2.5e-4 N m^2; slip 1.5e-3, 0.2 1/m)).
+      Programme: val. True model effects: {"gravity": {}, "linear_elasticity": {"k_e":
+      [15.0], "k_b": [0.05]}, "rayleigh_damping": {"r_eps": [0.003], "r_kappa": [3e-07]},
+      "pneumatic_actuation": {"a_eps": [6.5e-06], "a_kappa": [8e-08]}, "coulomb_friction":
+      {"mu": [[0.04, 0.00025, 0.00025]], "slip": [[0.0015, 0.2, 0.2]]}}'
     simulated: 'true'
   duration:
     nanoseconds: 29990000000

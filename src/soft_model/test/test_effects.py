@@ -52,7 +52,10 @@ def _params(desc: RobotDescription) -> dict[str, dict]:
         "actuator_lag": {"time_constant": 0.05},
         "sensor_bias": {"offset": {"link1_curvature_x": 0.3, "link1_elongation": -0.01}},
         "sensor_misalignment": {"angle": [0.2, -0.4][:n]},
-        "coulomb_friction": {"mu": [[1e-3, 1e-6, 2e-6], [2e-3, 1e-6, 1e-6]][:n]},
+        "coulomb_friction": {
+            "mu": [[1e-3, 1e-6, 2e-6], [2e-3, 1e-6, 1e-6]][:n],
+            "slip": [[1e-3, 0.1, 0.2], [2e-3, 0.1, 0.1]][:n],
+        },
     }
 
 
@@ -211,8 +214,8 @@ BAD = [
     ("coulomb_friction", {"mu": [[1e-3, -1.0, 0.0]]}, "coulomb_friction.mu[0][1]"),
     (
         "coulomb_friction",
-        {"mu": [[1e-3, 0.0, 0.0]], "v_scale": [[0.0, 1.0, 1.0]]},
-        "coulomb_friction.v_scale[0][0]",
+        {"mu": [[1e-3, 0.0, 0.0]], "slip": [[0.0, 1.0, 1.0]]},
+        "coulomb_friction.slip[0][0]",
     ),
     ("rayleigh_damping", {"r_eps": [float("nan")], "r_kappa": [1.0]}, "rayleigh_damping.r_eps[0]"),
 ]
@@ -434,27 +437,90 @@ def test_measurement_effects_act_on_output_only():
     np.testing.assert_allclose(output(ref, np.array([0.02, 3.0, 1.0])), [0.02, 3.0, 1.0])
 
 
-def test_coulomb_friction_example():
-    """The docs/effects.md example: registered with one line, dissipative, D is its qd-Jacobian."""
+def _friction_path(
+    qd_of_t, t_end: float, slip: float = 0.1, v: float = 1e-3, z0: float = 0.0, n: int = 20000
+):
+    """Integrate one joint's friction state along a prescribed velocity (fine explicit steps):
+    returns t, q, z, each (n + 1,)."""
+    from soft_model.core.effects.base import friction_rate
+    from soft_model.core.effects.coulomb_friction import X_BREAK
+
+    t = np.linspace(0.0, t_end, n + 1)
+    h = t[1] - t[0]
+    q, z = np.zeros(n + 1), np.full(n + 1, z0)
+    for i in range(n):
+        qd = qd_of_t(t[i] + 0.5 * h)
+        q[i + 1] = q[i] + h * qd
+        z[i + 1] = z[i] + h * friction_rate(qd, z[i], slip, v, X_BREAK)[0]
+    return t, q, z
+
+
+def test_coulomb_friction_sliding_presliding_and_dither():
+    """The docs/effects.md example: sliding saturates at the Coulomb level, a reversal is a
+    spring of displacement ``slip``, a closed cycle dissipates, and dither does not drift."""
+    # sliding 1 1/m at 0.5 1/m/s: z -> 1 (force -mu), reached within a few slips
+    t, q, z = _friction_path(lambda t: 0.5, 2.0)
+    assert abs(z[-1] - 1.0) < 2e-3
+    assert z[np.searchsorted(q, 0.3)] > 0.98
+    # reversal from saturation: linear spring below the breakaway (dz = -dq / s)
+    t, q, z = _friction_path(lambda t: -0.1, 0.5, z0=1.0)
+    k = np.searchsorted(-q, 0.01)
+    np.testing.assert_allclose(z[k], 1.0 + q[k] / 0.1, rtol=1e-3)
+    # a closed cycle q = A sin(w t) dissipates: integral of f dq = -mu * integral of z dq < 0
+    t, q, z = _friction_path(lambda t: 0.3 * 2 * np.pi * np.cos(2 * np.pi * t), 3.0)
+    work = np.sum(-z[:-1] * np.diff(q))
+    assert work < -0.5 * 4 * 0.3
+    # dither of amplitude 0.005 (5 % of slip) at 15 Hz for 5 s on a saturated joint: z settles
+    # into a loop just below the breakaway point and stops drifting (the stuck joint keeps ~75 %
+    # of its load; Dahl's law would release it all, the smoothed tanh law creep without bound)
+    from soft_model.core.effects.coulomb_friction import X_BREAK
+
+    w = 2 * np.pi * 15
+    t, q, z = _friction_path(lambda t: 0.005 * w * np.cos(w * t), 5.0, z0=1.0, n=100000)
+    assert z.min() > X_BREAK - 2 * 0.005 / 0.1 - 0.02
+    mean = [z[(t >= a) & (t < a + 1.0)].mean() for a in (0.0, 1.0, 3.0, 4.0)]
+    assert abs(mean[3] - mean[2]) < 0.02 * abs(1.0 - mean[1])  # the drift dies out
+
+
+def test_coulomb_friction_model_jacobians():
+    """Force -mu z; state Jacobians equal finite differences of the state rate."""
     desc = trunk_description()
-    model = build_model(desc, {"coulomb_friction": {"mu": [[1e-3, 1e-6, 2e-6]]}}, SPATIAL)
+    mu = np.array([1e-3, 1e-6, 2e-6])
+    model = build_model(desc, {"coulomb_friction": {"mu": [list(mu)]}}, SPATIAL)
+    eff = model.effects["coulomb_friction"]
     ws = model.workspace()
-    qd = np.array([0.01, -0.3, 0.0])
-    x = model.initial_state(np.zeros(3), qd)
-    f = effect_forces(model, ws, 0.0, x, np.zeros(3))["coulomb_friction"]
-    np.testing.assert_allclose(f, -np.array([1e-3, 1e-6, 2e-6]) * np.tanh(qd / np.array([1e-3, 0.1, 0.1])))
-    assert float(f @ qd) < 0.0
-    _, D = model.effects["coulomb_friction"].force_jacobians(ws.ctx)
-    h = 1e-7
-    for j in range(3):
-        xp, xm = x.copy(), x.copy()
-        xp[3 + j] += h
-        xm[3 + j] -= h
-        col = -(
-            effect_forces(model, ws, 0.0, xp, np.zeros(3))["coulomb_friction"]
-            - effect_forces(model, ws, 0.0, xm, np.zeros(3))["coulomb_friction"]
-        ) / (2 * h)
-        np.testing.assert_allclose(D[:, j], col, rtol=1e-5, atol=1e-12)
+    rng = np.random.default_rng(5)
+    for _ in range(6):
+        qd = rng.normal(size=3) * np.array([1e-5, 1e-3, 1e-3]) * 3
+        x = model.initial_state(np.zeros(3), qd)
+        sl = model.state_slices["coulomb_friction"]
+        x[sl] = rng.uniform(-1.1, 1.1, size=3)
+        f = effect_forces(model, ws, 0.0, x, np.zeros(3))["coulomb_friction"]
+        np.testing.assert_allclose(f, -mu * x[sl])
+        ctx = ws.ctx
+        ctx.z = x[sl].copy()
+        _, Zv, Zz = eff.state_jacobians(ctx)
+        r0 = eff.state_rate(ctx)
+        for j in range(3):
+            for which, Zc, hstep in (("qd", Zv, 1e-9), ("z", Zz, 1e-7)):
+                c = ctx.qd.copy() if which == "qd" else ctx.z.copy()
+                cp, cm = c.copy(), c.copy()
+                cp[j] += hstep
+                cm[j] -= hstep
+                if which == "qd":
+                    ctx.qd = cp
+                    rp = eff.state_rate(ctx)
+                    ctx.qd = cm
+                    rm = eff.state_rate(ctx)
+                    ctx.qd = c
+                else:
+                    ctx.z = cp
+                    rp = eff.state_rate(ctx)
+                    ctx.z = cm
+                    rm = eff.state_rate(ctx)
+                    ctx.z = c
+                np.testing.assert_allclose(Zc[:, j], (rp - rm) / (2 * hstep), rtol=1e-4,
+                                           atol=1e-6 * max(1.0, np.max(np.abs(r0))))
 
 
 def test_model_theta_round_trip_rebinds_radial_asymmetry():

@@ -27,6 +27,8 @@ COMBOS = [
      "actuator_lag"),
     ("hyperelastic_stiffening", "linear_elasticity", "rayleigh_damping", "pneumatic_actuation",
      "actuator_lag", "viscoelastic_creep", "tip_payload", "sensor_bias", "sensor_misalignment"),
+    ("gravity", "linear_elasticity", "rayleigh_damping", "pneumatic_actuation", "coulomb_friction",
+     "viscoelastic_creep"),
     ("linear_elasticity", "pneumatic_actuation"),
 ]  # fmt: skip
 
@@ -64,8 +66,50 @@ def test_fast_evaluate_and_jacobian_equal_the_python_path(names, scheme):
         np.testing.assert_allclose(st.J, Jref, rtol=1e-7, atol=1e-9 * scale)
 
 
-def test_effect_without_compiled_params_falls_back_to_python():
+def test_friction_states_in_the_smooth_region_equal_the_python_path():
+    """coulomb_friction with z in [-1.1, 1.1] and qd near its sign smoothing (where the
+    smoothstep and the tanh bend): kernels = Python path, Schur solve = full Newton matrix."""
     model = _model(COMBOS[0] + ("coulomb_friction",))
+    st = TrapezoidStepper(model, TimeSettings())
+    assert st.fast
+    ws = model.workspace()
+    rng = np.random.default_rng(11)
+    sl = model.state_slices["coulomb_friction"]
+    out = np.zeros(model.nx)
+    for _ in range(6):
+        x = _state(model, rng, qd=rng.normal(size=model.nq) * np.tile([1e-5, 1e-3, 1e-3], 2) * 3)
+        x[sl] = rng.uniform(-1.1, 1.1, size=model.nq)
+        ref = evaluate(model, ws, 0.1, x, np.full(model.n_bellows, 1e4)).copy()
+        st.evaluate(0.1, x, np.full(model.n_bellows, 1e4), out)
+        np.testing.assert_allclose(out, ref, rtol=1e-10, atol=1e-10 * np.max(np.abs(ref)))
+        Jref = newton_jacobian(model, ws, None, None)
+        half = 0.005
+        e = rng.normal(size=model.nx)
+        d = np.zeros(model.nx)
+        W = st._W
+        assert fast._newton_solve(st._B, st._E, st._P, model.nq, model.n_bellows, model.nx, half, x,
+                                  False, W, e, d)  # fmt: skip
+        d_ref = np.linalg.solve(np.eye(model.nx) - half * Jref, e)
+        np.testing.assert_allclose(d, d_ref, rtol=1e-7, atol=1e-9)
+
+
+def test_effect_without_compiled_params_falls_back_to_python(monkeypatch):
+    from dataclasses import dataclass
+
+    from soft_model.core.effects import REGISTRY
+    from soft_model.core.effects.rayleigh_damping import RayleighDamping
+
+    @dataclass(frozen=True, eq=False)
+    class UserDamping(RayleighDamping):  # a user's effect: no compiled_params of its own
+        def compiled_params(self):
+            return None
+
+    monkeypatch.setitem(REGISTRY, "user_damping", UserDamping)
+    desc = _two_link()
+    p = _params(desc)
+    model = build_model(
+        desc, {**{n: p[n] for n in COMBOS[0]}, "user_damping": p["rayleigh_damping"]}, SpatialSettings(12)
+    )
     assert fast.pack(model) is None
     assert not TrapezoidStepper(model).fast
     with pytest.raises(ValueError, match="time.fast"):

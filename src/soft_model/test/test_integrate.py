@@ -149,3 +149,47 @@ def test_bad_inputs():
         simulate(model, [0.0], np.zeros((1, 3)), np.zeros(5), [0.0, 1.0])
     with pytest.raises(ValueError, match="time.f_s"):
         TimeSettings(f_s=0.0)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_stepper_halves_a_step_that_diverges(fast):
+    """``TrapezoidStepper.step``: a 100 kPa jump over 0.2 s steps makes the seed's frozen Newton
+    diverge; with ``max_halvings`` the step is retried as half steps and the run goes on, bounded
+    by the response of a fine reference; without, a one-line FloatingPointError."""
+    from soft_model.core.integrate import TrapezoidStepper
+
+    model = build_model(
+        trunk_description(),
+        {
+            "gravity": {},
+            "hyperelastic_stiffening": {"alpha": [[22.0, 7.0, 10.0, 0.15, 0.10, 3.0]]},
+            "rayleigh_damping": {"r_eps": [3e-3], "r_kappa": [3e-7]},
+            "pneumatic_actuation": {"a_eps": [6.5e-6], "a_kappa": [8e-8]},
+        },
+        SpatialSettings(6),
+    )
+    x0 = model.initial_state(np.zeros(3))
+    u1 = np.array([100e3, 0.0, 0.0])
+
+    def stepper(max_halvings: int, f_s: float, newton: str = "frozen") -> TrapezoidStepper:
+        ts = TimeSettings(f_s=f_s, newton=newton, max_halvings=max_halvings, fast=fast)
+        st = TrapezoidStepper(model, ts)
+        st.reset(0.0, x0, np.zeros(3))
+        return st
+
+    plain = stepper(0, 5.0)
+    with pytest.raises(FloatingPointError, match="diverged at t = 0.2 s"):
+        plain.step(u1)
+    halved = stepper(4, 5.0)
+    for _ in range(5):
+        halved.step(u1)
+    assert halved.halved > 0 and halved.figures()["halved_steps"] == halved.halved
+    assert abs(halved.t - 1.0) < 1e-12
+    ref = stepper(0, 2000.0, "relinearized")
+    for _ in range(2000):
+        ref.step(u1)
+    # bounded: within the overshoot of the same step (5 Hz steps do not resolve the 15 Hz mode)
+    assert np.all(np.isfinite(halved.x))
+    assert np.all(np.abs(halved.x[:3]) <= 2.0 * np.abs(ref.x[:3]) + 1e-9)
+    with pytest.raises(ValueError, match="time.max_halvings"):
+        TimeSettings(max_halvings=-1)

@@ -1131,6 +1131,10 @@ class RankSettings:
         broyden: Broyden updates between finite-difference Jacobians in the refinements of the
             leaders (identify.FitSettings.broyden); their budget ``cand_nfev`` then buys more
             iterations.
+        n_contest: besides the ``n_refine`` leaders, up to ``n_contest`` further candidates whose
+            pre-fit is significant too are refined like the leaders: two effects that both
+            explain the failure (creep and friction both leave slow after-effects) are told
+            apart by their full refits, not by the pre-fits' training costs.
         suspect_p, n_suspect: besides the leaders, up to ``n_suspect`` candidates whose pre-fit
             the training data support (F-test p < ``suspect_p``) but that are not significant are
             refitted from the start values: the training data say the effect matters, the
@@ -1156,6 +1160,7 @@ class RankSettings:
     broyden: int = 2
     suspect_p: float = 0.05
     n_suspect: int = 1
+    n_contest: int = 1
 
 
 def candidate_names(model: Any, registry: Mapping[str, Any] | None = None) -> list[str]:
@@ -1554,6 +1559,7 @@ def rank_candidates(
     # refine the leaders: all parameters refitted for the best few (by training cost)
     ranked = sorted([r for r in results if r["error"] is None], key=lambda r: r["train_cost"])
     lead = [r for r in ranked[: settings.n_refine]]
+    lead += [r for r in ranked[settings.n_refine :] if r["significant"]][: settings.n_contest]
     suspects = [
         r for r in ranked[settings.n_refine :]
         if not r["significant"] and r["evidence"].get("p_value", 1.0) < settings.suspect_p

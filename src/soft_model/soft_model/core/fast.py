@@ -4,7 +4,7 @@ A model whose effects all come from the contract library is evaluated here from 
 arrays: every library effect exports ``compiled_params() -> (code, params (k,))`` (codes below);
 ``pack(model)`` concatenates them into ``P`` (float64) and a table ``E`` (n_effects, 4) of
 ``(code, offset in P, length, first state index or -1)``, in model order (input effects first).
-An effect without ``compiled_params`` (a user's new effect, ``coulomb_friction``) or returning
+An effect without ``compiled_params`` (a user's new effect) or returning
 None makes ``pack`` return None: the model then runs on the Python path (``model.evaluate``),
 with the same results. The kernels reproduce ``model.evaluate`` and ``model.newton_jacobian``
 to round-off (checked by ``test/test_fast.py``). Two trapezoid steps: ``step_relinearized``
@@ -25,6 +25,7 @@ Codes and parameter layouts (N links, nq = 3 N, nb bellows):
     LINEAR      9   K (nq*nq), D (nq*nq), f0 (nq)   F = f0 - K q - D qd (``base.compiled_linear``)
     TIP_WRENCH 10   follower, m (3), f (3), n,      F = J_tip^T s(t) (R^T m, R^T f) (follower: (m, f)),
                     t_tab (n), s_tab (n)            s = np.interp(t, t_tab, s_tab) (``compiled_tip_wrench``)
+    FRICTION   11   mu (nq), s (nq), v (nq), x_b    states z (nq): F = -mu z, zdot = ``base.friction_rate``
 
 LINEAR and TIP_WRENCH are generic: a user's effect (e.g. the benchmarks' ``rod_elasticity`` and
 ``end_moment``) runs compiled by returning them from its ``compiled_params``.
@@ -40,12 +41,12 @@ from numba import njit
 
 from .dynamics import sweep_magnus4, sweep_rk2
 from .effects import base as _base
-from .effects.base import _h_s, elastic_kernel
+from .effects.base import _h_s, elastic_kernel, friction_rate
 
 GRAVITY, ELASTIC, RADIAL, DAMPING = (_base.CODE_GRAVITY, _base.CODE_ELASTIC, _base.CODE_RADIAL,
                                      _base.CODE_DAMPING)  # fmt: skip
 ACTUATION, CREEP, PAYLOAD, LAG = _base.CODE_ACTUATION, _base.CODE_CREEP, _base.CODE_PAYLOAD, _base.CODE_LAG
-LINEAR, TIP_WRENCH = _base.CODE_LINEAR, _base.CODE_TIP_WRENCH
+LINEAR, TIP_WRENCH, FRICTION = _base.CODE_LINEAR, _base.CODE_TIP_WRENCH, _base.CODE_FRICTION
 
 
 class Packed:
@@ -252,6 +253,9 @@ def _eval(
         elif code == CREEP:
             for a in range(nq):
                 F[a] += P[o + 2 * nq + a] * x[s + a]
+        elif code == FRICTION:
+            for a in range(nq):
+                F[a] -= P[o + a] * x[s + a]
         elif code == PAYLOAD:
             mass = P[o]
             _payload(mass, P[o + 1 : o + 4], g_tip, J_tip, Jd_tip, qd, nq, F, Mt)
@@ -281,6 +285,9 @@ def _eval(
         if code == CREEP:
             for a in range(nq):
                 xd[s + a] = -P[o + a] * x[s + a] - P[o + nq + a] * qd[a]
+        elif code == FRICTION:
+            for a in range(nq):
+                xd[s + a] = friction_rate(qd[a], x[s + a], P[o + nq + a], P[o + 2 * nq + a], P[o + 3 * nq])[0]
         elif code == LAG:
             T = P[o]
             for k in range(nb):
@@ -490,6 +497,16 @@ def _stiffness_damping(lengths, E, P, nq, x, C, J_tip, Jd_tip, K, D, Kt, tmp, q2
 
 
 @njit(cache=True)
+def _diag_state(code, P, o, nq, a, qd, z):
+    """Diagonal extra state of joint a (CREEP, FRICTION): (kc, zv, zz) with force += kc z,
+    zv = d zdot/d qdot, zz = d zdot/dz."""
+    if code == CREEP:
+        return P[o + 2 * nq + a], -P[o + nq + a], -P[o + a]
+    _r, zv, zz = friction_rate(qd, z, P[o + nq + a], P[o + 2 * nq + a], P[o + 3 * nq])
+    return -P[o + a], zv, zz
+
+
+@njit(cache=True)
 def _jacobian(
     lengths, E, P, nq, nb, nx, x, C, J_tip, Jd_tip, Mt, K, D, Kt, tmp, q2, use_kg, Kg, J,
 ):  # fmt: skip
@@ -519,12 +536,13 @@ def _jacobian(
         code = E[j, 0]
         o = E[j, 1]
         s = E[j, 3]
-        if code == CREEP:
-            for a in range(nq):
-                for b in range(nq):
-                    J[nq + a, s + b] += Minv[a, b] * P[o + 2 * nq + b]
-                J[s + a, nq + a] = -P[o + nq + a]
-                J[s + a, s + a] = -P[o + a]
+        if code == CREEP or code == FRICTION:
+            for b in range(nq):
+                kc, zv, zz = _diag_state(code, P, o, nq, b, x[nq + b], x[s + b])
+                for a in range(nq):
+                    J[nq + a, s + b] += Minv[a, b] * kc
+                J[s + b, nq + b] = zv
+                J[s + b, s + b] = zz
         elif code == ACTUATION and lag_s >= 0:
             for a in range(nq):
                 for k in range(nb):
@@ -643,11 +661,11 @@ def _newton_solve(B, E, P, nq, nb, nx, half, x, use_kg, W, e, d):
         code = E[j, 0]
         o = E[j, 1]
         s = E[j, 3]
-        if code == CREEP:
+        if code == CREEP or code == FRICTION:
             for a in range(nq):
-                kc = P[o + 2 * nq + a]
-                dz = 1.0 + half * P[o + a]
-                S[a, a] += hh * kc * P[o + nq + a] / dz
+                kc, zv, zz = _diag_state(code, P, o, nq, a, x[nq + a], x[s + a])
+                dz = 1.0 - half * zz
+                S[a, a] -= hh * kc * zv / dz
                 r[a] += half * kc * e[s + a] / dz
         elif code == ACTUATION and lag_s >= 0:
             dz = 1.0 + half / P[lag_o]
@@ -667,9 +685,10 @@ def _newton_solve(B, E, P, nq, nb, nx, half, x, use_kg, W, e, d):
         code = E[j, 0]
         o = E[j, 1]
         s = E[j, 3]
-        if code == CREEP:
+        if code == CREEP or code == FRICTION:
             for a in range(nq):
-                d[s + a] = (e[s + a] - half * P[o + nq + a] * r[a]) / (1.0 + half * P[o + a])
+                _kc, zv, zz = _diag_state(code, P, o, nq, a, x[nq + a], x[s + a])
+                d[s + a] = (e[s + a] + half * zv * r[a]) / (1.0 - half * zz)
         elif code == LAG:
             for k in range(nb):
                 d[s + k] = e[s + k] / (1.0 + half / P[o])

@@ -815,6 +815,8 @@ def equation_error(
             idx = idx[speed[idx] <= thr]
         idx = idx[:: max(1, len(idx) // max_rows)]
         U = np.stack([np.interp(e.t[idx], e.t_u, e.U[:, b]) for b in range(e.U.shape[1])], axis=1)
+        # states driven by the motion alone (friction), integrated along the filtered path
+        path_z = {n: eff.path_states(e.t, q, qd) for n, eff in effs.items() if eff.n_states()}
         for r, i in enumerate(idx):
             lagrangian(body, ws, q[i], qd[i])
             M = np.array(ws.M, float)
@@ -825,7 +827,11 @@ def equation_error(
             cols = []
             for n, eff in effs.items():
                 if eff.n_states():
-                    continue  # creep/lag: their force needs states; left to the output error
+                    if path_z[n] is None:
+                        continue  # creep/lag: their force needs states; left to the output error
+                    ctx.z = path_z[n][i]
+                else:
+                    ctx.z = np.zeros(0)
                 am = eff.added_mass(ctx)
                 if am is not None:
                     lhs = lhs + np.asarray(am) @ qdd[i]

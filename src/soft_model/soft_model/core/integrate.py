@@ -75,6 +75,13 @@ class TimeSettings:
             to the Newton matrix whenever it is rebuilt: fewer Newton iterations on long arms.
         fast: the compiled path (``core/fast.py``): None = whenever every effect of the model
             has ``compiled_params`` (else the Python path), True = required, False = never.
+        max_halvings: ``TrapezoidStepper.step`` (the nodes' stepping) retries a step whose
+            Newton iteration diverged (non-finite iterate or singular matrix) as two half steps
+            (pressures interpolated linearly), recursively down to 2^-max_halvings of the step;
+            0 disables it. A step that only reaches ``max_newton`` is accepted and counted
+            (``unconverged_steps``), as before: halving it would cost up to 15 steps in a node.
+            ``simulate`` / ``run`` (offline) never subdivide: there a failing step raises and
+            says to raise f_s.
     """
 
     f_s: float = 100.0
@@ -90,6 +97,7 @@ class TimeSettings:
     gravity_stiffness: bool = False
     fast: bool | None = None
     newton: str = "relinearized"
+    max_halvings: int = 3
 
     def __post_init__(self) -> None:
         if not (isinstance(self.f_s, (int, float)) and math.isfinite(self.f_s) and self.f_s > 0):
@@ -104,6 +112,8 @@ class TimeSettings:
             raise ValueError(f"time.newton: got {self.newton!r}, expected one of {', '.join(NEWTON)}")
         if int(self.max_newton) < 1 or int(self.jacobian_every) < 1:
             raise ValueError("time.max_newton, time.jacobian_every: expected integers >= 1")
+        if not (isinstance(self.max_halvings, int) and 0 <= self.max_halvings <= 10):
+            raise ValueError(f"time.max_halvings: got {self.max_halvings!r}, expected an integer in [0, 10]")
 
 
 @dataclass(frozen=True, eq=False)
@@ -340,6 +350,11 @@ class TrapezoidStepper:
         self._h_built = -1.0  # step of the current Newton matrix
         # figures: iterations, max iterations per step, unconverged steps, refreshes, failed
         self.stats = np.zeros(5, dtype=np.int64)
+        self.halved = 0  # steps of ``step`` retried as half steps
+        self._u = np.zeros(model.n_bellows)  # pressures of the current state (for half steps)
+        # backups (x, scale, u) per halving level: no allocation per step
+        self._bk = [(np.zeros(nx), np.zeros(nx), np.zeros(model.n_bellows))
+                    for _ in range(int(st.max_halvings) + 1)]  # fmt: skip
         self._max_it = int(st.max_newton)
         self._every = int(st.jacobian_every)
         self._use_kg = bool(st.gravity_stiffness) and "gravity" in model.effects
@@ -397,6 +412,7 @@ class TrapezoidStepper:
         u = np.ascontiguousarray(u, dtype=float).ravel()
         self.t = float(t)
         self.x[:] = x
+        self._u[:] = u
         self.evaluate(self.t, self.x, u, self.f)
         if not np.all(np.isfinite(self.f)):
             raise FloatingPointError(f"simulate: non-finite state derivative at t = {self.t:g} s")
@@ -406,12 +422,53 @@ class TrapezoidStepper:
     def set_input(self, u: np.ndarray) -> None:
         """The pressures jump to u [Pa] at the current time (zero-order hold): f is re-evaluated at
         (t, x, u); the Newton matrix is kept (unlike ``reset``)."""
-        self.evaluate(self.t, self.x, np.ascontiguousarray(u, dtype=float).ravel(), self.f)
+        self._u[:] = np.ascontiguousarray(u, dtype=float).ravel()
+        self.evaluate(self.t, self.x, self._u, self.f)
 
     def step(self, u_next: np.ndarray, dt: float | None = None) -> np.ndarray:
-        """Advance by dt (default 1/f_s) [s] to pressures u_next [Pa] (n_bellows,); returns self.x."""
+        """Advance by dt (default 1/f_s) [s] to pressures u_next [Pa] (n_bellows,); returns self.x.
+
+        A step whose Newton iteration diverges is retried as two half steps
+        (``TimeSettings.max_halvings``; counted in ``halved``); FloatingPointError if it still
+        diverges at the smallest step.
+        """
         h = self.h if dt is None else float(dt)
         u = np.ascontiguousarray(u_next, dtype=float).ravel()
+        self._advance(u, h, int(self.settings.max_halvings))
+        return self.x
+
+    def _advance(self, u: np.ndarray, h: float, halvings: int) -> None:
+        """One step of h to pressures u, or two half steps if it diverges and halvings > 0."""
+        if halvings <= 0:
+            self._single_step(u, h)
+            return
+        x0, sc0, u0 = self._bk[halvings]
+        x0[:], sc0[:], u0[:] = self.x, self.scale, self._u
+        t0 = self.t
+        try:
+            self._single_step(u, h)
+            return
+        except FloatingPointError:
+            pass
+        self.x[:], self.scale[:], self._u[:] = x0, sc0, u0
+        self.t = t0
+        self.stats[4] = 0
+        # the kernels build the Newton matrix from the last evaluated state: evaluate the restored one
+        self.evaluate(self.t, self.x, self._u, self.f)
+        self.halved += 1
+        self._advance(0.5 * (u0 + u), 0.5 * h, halvings - 1)
+        self._advance(u, 0.5 * h, halvings - 1)
+
+    def _single_step(self, u: np.ndarray, h: float) -> None:
+        """One trapezoid step of h [s] to pressures u (FloatingPointError if it diverges)."""
+        try:
+            self._single_step_raw(u, h)
+        except np.linalg.LinAlgError as exc:  # a NaN / singular Newton matrix
+            raise FloatingPointError(
+                f"simulate: the trapezoid diverged at t = {self.t + h:g} s (try a higher f_s): {exc}"
+            ) from None
+
+    def _single_step_raw(self, u: np.ndarray, h: float) -> None:
         rebuild = self.n % self._every == 0 or h != self._h_built
         t1 = self.t + h
         if self.fast:
@@ -434,8 +491,8 @@ class TrapezoidStepper:
             self._step_python(t1, h, u, rebuild)
         self._h_built = h
         self.t = t1
+        self._u[:] = u
         self.n += 1
-        return self.x
 
     def _python_jacobian(self) -> np.ndarray:
         """``model.newton_jacobian`` at the last evaluated state (with the gravity stiffness of the
@@ -592,11 +649,16 @@ class TrapezoidStepper:
             i0 = 0
             while i0 < n:
                 i1 = min(n, i0 + chunk)
-                bad = _fast.run_kernel(
-                    self._B, self._E, self._P, m.nq, m.n_bellows, nx, t_grid, Ug, X, Fd, i0, i1, self.n,
-                    self.x, self.f, self.scale, self._tol, self._max_it, self._every, self._use_kg, self.Hinv,
-                    self._W, self.stats, self._relin,
-                )  # fmt: skip
+                try:
+                    bad = _fast.run_kernel(
+                        self._B, self._E, self._P, m.nq, m.n_bellows, nx, t_grid, Ug, X, Fd, i0, i1, self.n,
+                        self.x, self.f, self.scale, self._tol, self._max_it, self._every, self._use_kg,
+                        self.Hinv, self._W, self.stats, self._relin,
+                    )  # fmt: skip
+                except np.linalg.LinAlgError as exc:  # a NaN / singular Newton matrix
+                    raise FloatingPointError(
+                        f"simulate: the trapezoid diverged after t = {self.t:g} s (try a higher f_s): {exc}"
+                    ) from None
                 if bad:
                     raise FloatingPointError(
                         f"simulate: the trapezoid diverged at t = {t_grid[bad]:g} s (try a higher f_s)"
@@ -607,6 +669,8 @@ class TrapezoidStepper:
                     progress(self.t, t_end)
                 i0 = i1
             self._h_built = float(t_grid[-1] - t_grid[-2]) if n else self._h_built
+            if n:
+                self._u[:] = Ug[-1]
             return X, Fd
         for i in range(n):
             h = float(t_grid[i + 1] - t_grid[i])
@@ -618,6 +682,8 @@ class TrapezoidStepper:
             if progress is not None and (i + 1) % report == 0:
                 progress(self.t, t_end)
         self._h_built = float(t_grid[-1] - t_grid[-2]) if n else self._h_built
+        if n:
+            self._u[:] = Ug[-1]
         return X, Fd
 
     @property
@@ -638,6 +704,7 @@ class TrapezoidStepper:
             "max_iterations": int(self.stats[1]),
             "unconverged_steps": int(self.stats[2]),
             "jacobian_refreshes": int(self.stats[3]),
+            "halved_steps": int(self.halved),
             "path": "fast" if self.fast else "python",
         }
 

@@ -54,7 +54,7 @@ HIDDEN: dict[str, dict[str, Any]] = {
         "offset": {"link1_elongation": 0.003, "link1_curvature_x": 0.8, "link1_curvature_y": -0.5}
     },
     "sensor_misalignment": {"angle": [0.25]},
-    "coulomb_friction": {"mu": [[0.02, 1.5e-4, 1.5e-4]]},
+    "coulomb_friction": {"mu": [[0.04, 2.5e-4, 2.5e-4]], "slip": [[1.5e-3, 0.2, 0.2]]},
 }
 """The hidden effect of each bag pair and its true parameters."""
 
@@ -69,7 +69,7 @@ WHAT = {
     ),
     "sensor_bias": "offsets 0.003 / 0.8 1/m / -0.5 1/m on elongation / kappa_x / kappa_y",
     "sensor_misalignment": "estimated curvature axes rotated by 0.25 rad (14 deg) about z",
-    "coulomb_friction": "dry friction (mu 0.02 J, 1.5e-4 N m^2)",
+    "coulomb_friction": "dry friction with pre-sliding (mu 0.04 J, 2.5e-4 N m^2; slip 1.5e-3, 0.2 1/m)",
 }
 
 
@@ -111,8 +111,11 @@ DESIGN_NOTES: dict[str, str] = {
     ),
     "coulomb_friction": (
         "programme `slow`: slow ramps up and down (hysteresis), holds after the ramps (stick phases), "
-        "small-amplitude ramps inside the stick band, elongation ramps. True mu unchanged (stick band "
-        "about 0.0013 elongation, 0.7 1/m curvature)"
+        "small-amplitude ramps inside the stick band, elongation ramps. The friction law has a "
+        "pre-sliding state (docs/effects.md): a model driven by the measured pressures reproduces "
+        "the bag (the earlier smoothed tanh law amplified the pressure noise in its stick phases, "
+        "so no model could). mu is about twice the earlier value (stick band about 0.0027 "
+        "elongation, 1.2 1/m curvature), so that the friction dominates the noise"
     ),
 }
 """Why each effect has its own experiment (bags/README.md)."""

@@ -20,9 +20,13 @@ ROOT = Path(__file__).resolve().parents[4]
 
 
 def warm(models: list[Path]) -> float:
-    """Run a few steps of every model on both integration paths and both spatial schemes; CPU s."""
+    """Run a few steps of every model on both integration paths, both Newton variants, stepwise
+    and in one run, and both spatial schemes, plus kinematics, IK and statics; CPU s."""
     from soft_model.core.dynamics import SpatialSettings
-    from soft_model.core.integrate import TimeSettings, simulate
+    from soft_model.core.ik import inverse_kinematics
+    from soft_model.core.integrate import TimeSettings, TrapezoidStepper, simulate
+    from soft_model.core.kinematics import backbone, tip_position
+    from soft_model.core.statics import equilibrium
     from soft_model.tools.modelfile import load_model
 
     t0 = time.process_time()
@@ -34,6 +38,18 @@ def warm(models: list[Path]) -> float:
             x0 = model.initial_state(np.zeros(model.description.nq), None, U[0])
             for fast in (None, False):
                 simulate(model, t_u, U, x0, np.array([0.0, 0.05]), TimeSettings(f_s=100.0, fast=fast))
+                # the nodes step one at a time (plant, model_monitor, the controller's model)
+                for newton in ("relinearized", "frozen"):
+                    st = TrapezoidStepper(model, TimeSettings(f_s=100.0, fast=fast, newton=newton))
+                    st.reset(0.0, x0, U[0])
+                    st.step(U[1])
+                    st.step(U[1], 0.004)
+        # what the estimator and the camera simulation call on the first frames
+        q = np.tile([0.01, 5.0, -3.0], model.description.n_links)
+        tip = tip_position(model.body, q)
+        backbone(model.body, q, 20)
+        inverse_kinematics(model.body, position=tip)
+        equilibrium(model, U[0])
     return time.process_time() - t0
 
 

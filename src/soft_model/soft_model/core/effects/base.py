@@ -182,6 +182,7 @@ CODE_GRAVITY, CODE_ELASTIC, CODE_RADIAL, CODE_DAMPING = 1, 2, 3, 4
 CODE_ACTUATION, CODE_CREEP, CODE_PAYLOAD, CODE_LAG = 5, 6, 7, 8
 # generic forms any effect (also a user's) may return from compiled_params to run compiled
 CODE_LINEAR, CODE_TIP_WRENCH = 9, 10
+CODE_FRICTION = 11
 
 
 def compiled_linear(
@@ -325,6 +326,15 @@ class EffectBase:
 
     def force_state_jacobian(self, ctx: EvalContext) -> np.ndarray | None:
         """d force / d z, (nq, n_states), or None."""
+        return None
+
+    def path_states(self, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray | None:
+        """States along a given configuration path, (T, n_states), or None (default).
+
+        For states driven by the motion alone (hysteresis, e.g. friction), not by pressures or
+        forces: identification then integrates them along the measured path (t (T,) [s], q, qd
+        (T, nq)) and fits the parameters entering the force linearly by equation error.
+        """
         return None
 
     # -- forces --------------------------------------------------------------------------------
@@ -515,3 +525,61 @@ def elastic_kernel(
             K[r + 2, r + 2] = kb * c * e1 * e1 + kpb * g2 * g2
             K[r + 1, r + 2] = K[r + 2, r + 1] = kpb * g1 * g2
     return U
+
+
+# ----------------------------------------------------------------------------------------------
+# compiled friction-state kernel of coulomb_friction (Python and fast path share it)
+# ----------------------------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def friction_rate(qd: float, z: float, s: float, v: float, x_break: float) -> tuple[float, float, float]:
+    """Elasto-plastic friction state of one joint: (zdot, d zdot/d qdot, d zdot/dz).
+
+    zdot = qdot (1 - alpha(x)) / s, x = tanh(qdot / v) z, alpha the C1 smoothstep from 0 at
+    ``x_break`` to 1 at x = 1 (z saturates at +-1 while sliding; below x_break the joint is a
+    spring of displacement s per unit z). s: pre-sliding displacement, v: sign smoothing velocity.
+    """
+    sg = math.tanh(qd / v)
+    x = sg * z
+    u = (x - x_break) / (1.0 - x_break)
+    if u < 0.0:
+        u = 0.0
+    elif u > 1.0:
+        u = 1.0
+    alpha = u * u * (3.0 - 2.0 * u)
+    dalpha = 6.0 * u * (1.0 - u) / (1.0 - x_break)
+    rate = qd * (1.0 - alpha) / s
+    d_qd = ((1.0 - alpha) - qd * dalpha * z * (1.0 - sg * sg) / v) / s
+    d_z = -qd * dalpha * sg / s
+    return rate, d_qd, d_z
+
+
+@njit(cache=True)
+def friction_path(
+    t: np.ndarray, qd: np.ndarray, s: np.ndarray, v: np.ndarray, x_break: float, z0: np.ndarray
+) -> np.ndarray:
+    """Friction states along a velocity path: z (T, nq) from qd (T, nq) at times t (T,).
+
+    Explicit midpoint substeps with qd interpolated linearly, each short enough that
+    h |d zdot/dz| <= 0.2 (the sliding branch is stiff: |qdot| / s times the smoothstep slope).
+    """
+    T, nq = qd.shape
+    z = np.empty((T, nq))
+    slope = 1.5 / (1.0 - x_break)  # max of the smoothstep's derivative
+    for j in range(nq):
+        zj = z0[j]
+        z[0, j] = zj
+        for i in range(T - 1):
+            dt = t[i + 1] - t[i]
+            q0, q1 = qd[i, j], qd[i + 1, j]
+            vmax = max(abs(q0), abs(q1))
+            n_sub = int(min(1000.0, math.ceil(dt * vmax * slope / (0.2 * s[j])))) + 1
+            h = dt / n_sub
+            for k in range(n_sub):
+                va = q0 + (q1 - q0) * (k / n_sub)
+                vm = q0 + (q1 - q0) * ((k + 0.5) / n_sub)
+                zh = zj + 0.5 * h * friction_rate(va, zj, s[j], v[j], x_break)[0]
+                zj = zj + h * friction_rate(vm, zh, s[j], v[j], x_break)[0]
+            z[i + 1, j] = zj
+    return z
