@@ -100,7 +100,7 @@ def main() -> int:
 
     from soft_model.core.diagnose import RankSettings, analyze, rank_candidates, signal_sets
     from soft_model.core.effects import BASELINE, REGISTRY
-    from soft_model.core.identify import FitSettings, coarse_model, fit, split_in_time
+    from soft_model.core.identify import FitSettings, coarse_model, fit, split_in_time, with_effect
     from soft_model.core.model import build_model
     from soft_model.tools.modelfile import ModelFile, save_model_file
 
@@ -163,9 +163,14 @@ def main() -> int:
         (out / f"{name}.md").write_text("\n".join(md))
         print("\n".join(md))
 
+    starts = [model]
     for step in range(args.steps + 1):
         t0 = time.perf_counter()
-        res = fit(model, exps, settings)
+        # every start (after step 0: the candidate's fitted model, and the previous model with the
+        # candidate's effect added at its fitted values), keep the lower training cost: the model
+        # with the added effect nests the previous one, so its refit must not end above it
+        fits = [fit(m, exps, settings) for m in starts]
+        res = min(fits, key=lambda r: r.cost)
         model = res.model
         cr = curvature_rms(model, forced, f_s)
         osc_deg = oscillation_rms_deg(model, osc, res.x0[1], desc.links[0].length)
@@ -178,6 +183,8 @@ def main() -> int:
             "curvature_rms": cr,
             "oscillation_rms_deg": osc_deg,
             "fit_warnings": res.warnings,
+            "training_cost": float(res.cost),
+            "training_cost_per_start": [float(r.cost) for r in fits],
             "params": {n: float(v) for n, v in zip(res.names, res.theta, strict=True)},
             "findings": ana["findings"][:6],
         }
@@ -213,7 +220,11 @@ def main() -> int:
         if best is None:
             break
         # continue from the candidate's fitted model (all its parameters, re-seeded ones included)
-        model = coarse_model(build_model(desc, best.params), 6)
+        # and from this step's model with the candidate added at its fitted values
+        starts = [
+            coarse_model(build_model(desc, best.params), 6),
+            with_effect(model, best.effect, best.params[best.effect]),
+        ]
     write_results()
     if not args.quick:
         from soft_model.tools.report import write_report

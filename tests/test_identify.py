@@ -150,3 +150,42 @@ def test_fit_residuals_match_the_fit_and_change_with_the_rate() -> None:
     np.testing.assert_allclose(r50, res.residuals, rtol=0, atol=1e-12)
     r100 = fit_residuals(res.model, [forced], FitSettings(f_s=100.0), res.x0)
     assert r100.shape == r50.shape and not np.allclose(r100, r50)
+
+
+@pytest.mark.timeout(600)
+def test_equation_error_fits_friction_along_the_measured_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    """coulomb_friction's state is a hysteresis of the motion (``path_states``): the equation error
+    integrates it along the filtered measurements and fits mu with the baseline's linear
+    parameters. From a start 40x too small: within 60 % of the truth on clean data, and at least
+    5x up on data with the bags' noise (0.2 1/m; errors in the regressors bias every equation-error
+    estimate low, the output error refines them). Without path states mu stays where it was."""
+    from soft_model.core.effects.coulomb_friction import CoulombFriction
+    from soft_model.core.identify import equation_error, model_effects, rebuild, with_effect
+    from soft_model.core.integrate import TimeSettings, simulate
+    from soft_model.core.model import build_model
+    from soft_model.tools.make_bags import programme, sim_description, true_effects
+
+    true_fr = {"mu": [[0.04, 2.5e-4, 2.5e-4]], "slip": [[1.5e-3, 0.2, 0.2]]}
+    desc = sim_description("coulomb_friction")
+    truth = build_model(desc, {**true_effects("none"), "coulomb_friction": true_fr})
+    tf, Uf = programme("train", 30.0, "slow")
+    t = np.arange(0.0, 30.0, 0.01)
+    x0 = truth.initial_state(np.zeros(3), None, Uf[0])
+    res = simulate(truth, tf, Uf, x0, t, TimeSettings(f_s=100.0))
+    U = np.stack([np.interp(t, tf, Uf[:, b]) for b in range(3)], axis=1)
+    mu0 = [1e-3, 6e-6, 6e-6]
+    start = with_effect(_start(desc, 1.0), "coulomb_friction", {"mu": [mu0], "slip": true_fr["slip"]})
+    clean = Experiment("slow", t, U, t, np.asarray(res.q))
+    fitted, info = equation_error(start, [clean], ridge=0.0)
+    assert info["rows"] > 0
+    mu = model_effects(fitted)["coulomb_friction"].mu.ravel()
+    np.testing.assert_allclose(mu, [0.04, 2.5e-4, 2.5e-4], rtol=0.6)
+    rng = np.random.default_rng(7)
+    noisy = Experiment("slow", t, U, t, np.asarray(res.q) + rng.normal(size=res.q.shape) * [0.001, 0.2, 0.2])
+    fitted, _ = equation_error(start, [noisy], ridge=0.0)
+    assert np.all(model_effects(fitted)["coulomb_friction"].mu.ravel()[1:] > 5 * np.array(mu0[1:]))
+
+    monkeypatch.setattr(CoulombFriction, "has_path_states", False)  # as a user's effect without them
+    blind = rebuild(start, model_effects(start))
+    fitted, _ = equation_error(blind, [clean], ridge=0.0)
+    np.testing.assert_allclose(model_effects(fitted)["coulomb_friction"].mu.ravel(), mu0)

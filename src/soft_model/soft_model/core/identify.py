@@ -746,6 +746,7 @@ def equation_error(
     quasi_static: bool = True,
     ridge: float = 1e-2,
     free: Collection[str] | None = None,
+    path_window_s: float = 0.5,
 ) -> tuple[Any, dict[str, Any]]:
     """Weighted bounded linear least squares of the linear parameters on the equation of motion.
 
@@ -761,6 +762,9 @@ def equation_error(
             parameters the rows do not determine, e.g. damping at rest, where they were).
         free: full parameter names (``effect.theta_name``) that may change (None: every linear
             parameter); the other linear parameters are held at their values.
+        path_window_s: Savitzky-Golay window [s] of the path along which the states of effects
+            with ``path_states`` (friction) are integrated: a hysteresis reacts to every small
+            reversal, so measurement noise must be smoothed well below its pre-sliding width.
 
     Returns (model with the fitted linear parameters, info dict).
     """
@@ -770,6 +774,8 @@ def equation_error(
     effs = model_effects(model)
     lin = []  # (name, effect, indices in theta of the free linear params, their regressor columns)
     for n, e in effs.items():
+        if e.n_states() and not getattr(e, "has_path_states", False):
+            continue  # creep, lag: their force needs states; left to the output error
         mask = np.asarray(e.linear_mask(), bool)
         if mask.size and mask.any():
             ix = np.where(mask)[0]
@@ -815,8 +821,15 @@ def equation_error(
             idx = idx[speed[idx] <= thr]
         idx = idx[:: max(1, len(idx) // max_rows)]
         U = np.stack([np.interp(e.t[idx], e.t_u, e.U[:, b]) for b in range(e.U.shape[1])], axis=1)
-        # states driven by the motion alone (friction), integrated along the filtered path
-        path_z = {n: eff.path_states(e.t, q, qd) for n, eff in effs.items() if eff.n_states()}
+        # states driven by the motion alone (friction), integrated along a more strongly filtered path
+        path_z: dict[str, np.ndarray | None] = {
+            n: None for n, eff in effs.items() if eff.n_states() and getattr(eff, "has_path_states", False)
+        }
+        if path_z:
+            wp = min(path_window_s, e.duration / 4)
+            qp = np.where(meas, smooth_derivative(e.t, e.q, window_s=wp, deriv=0), fill)
+            qdp = np.where(meas, smooth_derivative(e.t, e.q, window_s=wp, deriv=1), fill_d)
+            path_z = {n: effs[n].path_states(e.t, qp, qdp) for n in path_z}
         for r, i in enumerate(idx):
             lagrangian(body, ws, q[i], qd[i])
             M = np.array(ws.M, float)
@@ -827,7 +840,7 @@ def equation_error(
             cols = []
             for n, eff in effs.items():
                 if eff.n_states():
-                    if path_z[n] is None:
+                    if path_z.get(n) is None:
                         continue  # creep/lag: their force needs states; left to the output error
                     ctx.z = path_z[n][i]
                 else:

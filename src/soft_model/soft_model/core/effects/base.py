@@ -251,6 +251,7 @@ class EffectBase:
     linear_fields: ClassVar[tuple[str, ...]] = ()
     has_added_mass: ClassVar[bool] = False
     has_potential: ClassVar[bool] = False
+    has_path_states: ClassVar[bool] = False  # True if ``path_states`` is implemented
 
     nq: int
     n_bellows: int

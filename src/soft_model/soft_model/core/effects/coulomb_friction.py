@@ -50,6 +50,7 @@ class CoulombFriction(EffectBase):
     name: ClassVar[str] = "coulomb_friction"
     theta_fields: ClassVar[tuple[str, ...]] = ("mu", "slip")
     linear_fields: ClassVar[tuple[str, ...]] = ("mu",)
+    has_path_states: ClassVar[bool] = True
 
     mu: np.ndarray = None  # type: ignore[assignment]
     slip: np.ndarray = None  # type: ignore[assignment]
