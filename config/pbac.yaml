@@ -23,6 +23,7 @@ pbac:
     compensation: desired          # state (seed eq. 3.54) | desired (model terms along the reference)
     composite_gain: 0.0            # [J/(Pa^2 s^2)] concurrent-learning term (0: seed's gradient law; Example 3.7 sim: 1e-6)
     composite_size: 40             # history-stack slots
+    composite_window: 12           # control periods per stack point (48 ms at 250 Hz: averages velocity noise)
     freeze_when_saturated: true    # anti-windup
     state_timeout: 0.1             # [s] -> zero pressure, latched fault
     velocity_cutoff_hz: 20.0       # when /joint_states has no velocity

@@ -210,3 +210,39 @@ def test_composite_exact_parameters_lyapunov_non_increasing() -> None:
     assert V[-1] < 1e-4 * V[0]
     assert np.max(np.diff(V)) <= 1e-6 * V[0], np.max(np.diff(V)) / V[0]
     assert np.all(np.abs(res.theta[-1] / sc.theta_true - 1.0) < 0.05), res.theta[-1] / sc.theta_true
+
+
+@pytest.mark.parametrize("window", [1, 25])
+def test_composite_window_tolerates_velocity_noise(window: int) -> None:
+    """Velocities with noise (0.3 1/m/s on the curvatures, 6e-4 1/s on elongation, as an estimator
+    gives over DDS): with one-period stack points the finite-difference accelerations carry
+    sqrt(2) sigma / dt of noise and an estimate leaves the 10 % band within 8 s; averaged over 25
+    periods (50 ms) all five stay within 5 %. Without noise, 25 periods keep them within 5 % too."""
+    from dataclasses import replace
+
+    sc = example_3_7()
+    runs = {}
+    for sigma in (0.0, 0.3):
+        law = PBAC(sc.control_model, sc.gains, sc.limits, theta0=sc.theta0,
+                   composite=replace(sc.composite, window=window))
+        rng = np.random.default_rng(0)
+        step = law.step
+        scale = np.array([0.002, 1.0, 1.0]) * sigma
+
+        def noisy(t, q, qd, ref, dt, step=step, rng=rng, scale=scale):
+            return step(t, q, qd + scale * rng.normal(size=3), ref, dt)
+
+        law.step = noisy
+        res = simulate_closed_loop(sc.plant, law, sc.reference.sample, sc.x0, 8.0, 500.0, 1000.0,
+                                   record_every=50)
+        runs[sigma] = np.abs(res.theta[-1] / sc.theta_true - 1.0)
+    if window == 1:
+        assert np.all(runs[0.0] < 0.05)
+        assert np.max(runs[0.3]) > 0.1, runs
+    else:
+        assert np.all(runs[0.0] < 0.05) and np.all(runs[0.3] < 0.05), runs
+
+
+def test_composite_window_setting() -> None:
+    with pytest.raises(ValueError, match="window=0"):
+        CompositeSettings(gain=1.0, window=0).checked()

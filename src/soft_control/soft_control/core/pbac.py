@@ -212,7 +212,13 @@ class CompositeSettings:
     Attributes:
         gain: k_c [J / (Pa^2 s^2)] (0: off, the seed's gradient law).
         size: slots of the history stack.
-        record_every: a new point is offered every n-th control period (one extra model sweep).
+        window: control periods per stack point. The point is the equation of motion averaged over
+            the window: the regressor at the window's mean state, the acceleration
+            ``(qd_end - qd_start) / T`` and the mean applied force. With measured velocities of
+            noise sigma the acceleration's noise is ``sqrt(2) sigma / T``: one period (1, the
+            default) suits exact or simulated states; over DDS with an estimator, 10-20 periods
+            (40-80 ms at 250 Hz) cut it 10-20x at an O(T^2) bias on smooth motion.
+        record_every: a new point is offered every n-th window (one extra model sweep).
         min_novelty: a point is offered only if its scaled regressor differs from the last recorded
             one by this relative amount (Frobenius norm).
         max_accel_jump: reject a point when the acceleration changes between the two last control
@@ -224,6 +230,7 @@ class CompositeSettings:
 
     gain: float = 0.0
     size: int = 40
+    window: int = 1
     record_every: int = 5
     min_novelty: float = 0.02
     max_accel_jump: float = 0.02
@@ -233,9 +240,9 @@ class CompositeSettings:
         """Validated copy."""
         if not (np.isfinite(self.gain) and self.gain >= 0.0):
             raise ValueError(f"composite gain: got {self.gain}, expected a finite number >= 0")
-        if self.size < 1 or self.record_every < 1:
+        if self.size < 1 or self.record_every < 1 or self.window < 1:
             raise ValueError(f"composite stack: got size={self.size}, record_every={self.record_every}, "
-                             "expected >= 1")
+                             f"window={self.window}, expected >= 1")
         if self.min_novelty < 0.0 or self.max_accel_jump <= 0.0 or self.p_floor < 0.0:
             raise ValueError("composite: min_novelty >= 0, max_accel_jump > 0, p_floor >= 0 expected")
         return self
@@ -382,7 +389,8 @@ class PBAC:
         self._Wh = self.allocator.G_pinv
         self._prev: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._prev_acc: np.ndarray | None = None
-        self._n_steps = 0
+        self._win: list | None = None  # the recording window: t0, qd0, int q, int qd, int tau, periods
+        self._n_windows = 1
 
     @property
     def composite_on(self) -> bool:
@@ -408,28 +416,50 @@ class PBAC:
         self.stack.clear()
         self._prev = None
         self._prev_acc = None
+        self._win = None
+        self._n_windows = 1
 
     def restart_data(self) -> None:
         """Forget the last sample (call after a gap in the measurements); the stack is kept."""
         self._prev = None
         self._prev_acc = None
+        self._win = None
 
     def _record(self, t: float, q: np.ndarray, qd: np.ndarray, dt_nominal: float) -> None:
-        """Offer the interval [t_prev, t] to the stack: midpoint state, qdd = dqd / dt, tau = G u_prev."""
+        """Add the period [t_prev, t] to the current window; a full window is offered to the stack:
+        mean state (trapezoid rule), qdd = (qd_end - qd_start) / T, mean applied tau (held per period)."""
         prev = self._prev
         if prev is None:
+            self._win = None
             return
-        t0, q0, qd0, tau0 = prev
-        h = t - t0
+        tp, qp, qdp, taup = prev
+        h = t - tp
         if not (h > 0.0) or (dt_nominal > 0.0 and abs(h - dt_nominal) > 0.25 * dt_nominal):
             self._prev_acc = None
+            self._win = None
             return
-        acc = (qd - qd0) / h
+        w = self._win
+        if w is None:
+            nq = qp.size
+            w = self._win = [tp, qdp.copy(), np.zeros(nq), np.zeros(nq), np.zeros(taup.size), 0]
+        w[2] += 0.5 * h * (qp + q)
+        w[3] += 0.5 * h * (qdp + qd)
+        w[4] += h * taup
+        w[5] += 1
+        if w[5] < self.composite.window:
+            return
+        self._win = None
+        t0 = w[0]
+        T = t - t0
+        qm, qdm, tau0 = w[2] / T, w[3] / T, w[4] / T
+        acc = (qd - w[1]) / T
         acc_prev = self._prev_acc
         self._prev_acc = acc
-        if acc_prev is None or self._n_steps % self.composite.record_every:
+        n_win = self._n_windows
+        self._n_windows += 1
+        if acc_prev is None or n_win % self.composite.record_every:
             return
-        qm, qdm = 0.5 * (q0 + q), 0.5 * (qd0 + qd)
+        h = T
         h0, Y = self.model.slotine_li(t0 + 0.5 * h, qm, qdm, qdm, acc)
         Z = self._Wh @ Y
         z = self._Wh @ (tau0 - h0)
@@ -487,7 +517,6 @@ class PBAC:
         """
         if self.composite_on and self.adapting:
             self._record(t, q, qd, dt)
-            self._n_steps += 1
         out, dtheta = self.evaluate(t, q, qd, ref, self.theta)
         if self.composite_on:
             self._prev = (float(t), np.array(q, dtype=float), np.array(qd, dtype=float),

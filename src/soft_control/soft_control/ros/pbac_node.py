@@ -75,6 +75,8 @@ class PbacParams:
         0.0, "composite / concurrent-learning adaptation gain k_c (0: the seed's gradient law, eq. 3.55)",
         unit="J/(Pa^2 s^2)", range=(0.0, 1e6))
     composite_size: int = param(40, "slots of the concurrent-learning history stack", range=(1, 1000))
+    composite_window: int = param(
+        12, "control periods averaged per stack point (noisy measured velocities: 10-20)", range=(1, 10000))
     freeze_when_saturated: bool = param(True, "anti-windup: no adaptation while a pressure is clipped")
     state_timeout: float = param(0.1, "fault when no valid state for this long", unit="s", range=(1e-3, 10.0))
     velocity_cutoff_hz: float = param(20.0, "low-pass of the differentiated position (no velocity in state)",
@@ -158,7 +160,8 @@ def build_controller(model: Any, p: PbacParams) -> Any:
                       _per_joint(p.kd, nq, "kd"), kpi)
     return PBAC(cm, gains, limits, freeze_when_saturated=p.freeze_when_saturated,
                 compensation=p.compensation,
-                composite=CompositeSettings(gain=p.composite_gain, size=p.composite_size))
+                composite=CompositeSettings(gain=p.composite_gain, size=p.composite_size,
+                                            window=p.composite_window))
 
 
 def _make_node() -> Any:
