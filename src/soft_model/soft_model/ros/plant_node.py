@@ -351,7 +351,8 @@ def _make_node_class() -> type:
             )
 
         def _warm_up(self, q0: np.ndarray) -> None:
-            """Compile the numba kernels (step, IMU kinematics, backbone) before the clock starts."""
+            """Compile the numba kernels (step, IMU kinematics, backbone) and let every sensor
+            plug-in with a ``warm_up(q, qd)`` method run once, before the clock starts."""
             from soft_model.core.kinematics import backbone
 
             trial = plant_stepper(self.model, self.h, 1)
@@ -360,6 +361,10 @@ def _make_node_class() -> type:
             x = trial.x
             imu_kinematics(self.body, x[: self.nq], x[self.nq : 2 * self.nq], trial.qdd, self.gravity)
             backbone(self.body, x[: self.nq], 30)
+            for s in self.sensors:
+                fn = getattr(s, "warm_up", None)
+                if fn is not None:
+                    fn(x[: self.nq].copy(), x[self.nq : 2 * self.nq].copy())
 
         # -- time ------------------------------------------------------------------------------
         @property

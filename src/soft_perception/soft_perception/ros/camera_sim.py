@@ -144,6 +144,12 @@ class RgbdCameraSensor:
             self._thread = threading.Thread(target=self._worker, name="rgbd_camera_sim", daemon=True)
             self._thread.start()
 
+    def warm_up(self, q: np.ndarray, qd: np.ndarray) -> None:
+        """Render one frame of q (nq,) without publishing: the plant calls this before its clock
+        starts, so that the first real frame does not stall it (kernels, OpenCV initialisation)."""
+        pts, g_tip = backbone(self.body, np.asarray(q, float), 16), tip_pose(self.body, np.asarray(q, float))
+        self.renderer.render(pts, g_tip, None)
+
     def update(self, t_ns: int, q: np.ndarray, qd: np.ndarray, pressures: np.ndarray) -> None:
         """Render and publish one frame of configuration q (nq,) moving with qd (nq,) at t_ns [ns]."""
         if not self._threaded:
