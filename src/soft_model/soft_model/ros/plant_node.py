@@ -361,6 +361,7 @@ def _make_node_class() -> type:
             x = trial.x
             imu_kinematics(self.body, x[: self.nq], x[self.nq : 2 * self.nq], trial.qdd, self.gravity)
             backbone(self.body, x[: self.nq], 30)
+            exp_so3(np.full(3, 1e-3))  # orientation noise of the IMU
             for s in self.sensors:
                 fn = getattr(s, "warm_up", None)
                 if fn is not None:

@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[4]
 def warm(models: list[Path]) -> float:
     """Run a few steps of every model on both integration paths, both Newton variants, stepwise
     and in one run, and both spatial schemes, plus kinematics, IK and statics; CPU s."""
+    from soft_model.core import lie
     from soft_model.core.dynamics import SpatialSettings
     from soft_model.core.ik import inverse_kinematics
     from soft_model.core.integrate import TimeSettings, TrapezoidStepper, simulate
@@ -50,6 +51,18 @@ def warm(models: list[Path]) -> float:
         backbone(model.body, q, 20)
         inverse_kinematics(model.body, position=tip)
         equilibrium(model, U[0])
+    # the Lie group helpers the nodes call directly (e.g. the plant's IMU orientation noise)
+    w = np.array([0.1, -0.2, 0.3])
+    xi = np.array([0.1, -0.2, 0.3, 0.01, 0.02, -0.03])
+    g = lie.exp_se3(xi)
+    lie.log_so3(lie.exp_so3(w))
+    lie.log_se3(g)
+    lie.vee3(lie.hat3(w))
+    lie.vee6(lie.hat6(xi))
+    lie.Ad(lie.inv_se3(g))
+    lie.Ad_inv(g)
+    lie.coad(xi)
+    lie.ad(xi)
     return time.process_time() - t0
 
 
