@@ -6,6 +6,8 @@ imu:
     i2c_bus: 1
     address: 104                  # 0x68 (AD0 low); 105 = 0x69
     rate: 200.0                   # Hz, SMPLRT_DIV = 1000 / rate - 1 (DLPF on)
+    rt_priority: 40               # SCHED_FIFO priority of the executor thread (0: normal); needs
+                                  # CAP_SYS_NICE or an rtprio limit, else a warning and normal priority
     accel_range_g: 4              # 2 | 4 | 8 | 16
     gyro_range_dps: 500           # 250 | 500 | 1000 | 2000
     dlpf_cfg: 3                   # 0..6; 3 = 44 Hz accel / 42 Hz gyro bandwidth

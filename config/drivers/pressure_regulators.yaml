@@ -5,6 +5,8 @@ pressure_regulators:
     backend: "fake"               # i2c | serial | fake
     n_channels: 3                 # regulators = bellows, in bellow order
     rate: 125.0                   # Hz, read + publish /bellow<k>/pressure (contract: >= 100)
+    rt_priority: 40               # SCHED_FIFO priority of the executor thread (0: normal); needs
+                                  # CAP_SYS_NICE or an rtprio limit, else a warning and normal priority
     command_timeout: 0.2          # s without a valid /pressure/command -> vent all channels to 0 Pa
     pressure_min: -100000.0       # Pa, set-points below are clamped (throttled warning)
     pressure_max: 100000.0        # Pa, set-points above are clamped

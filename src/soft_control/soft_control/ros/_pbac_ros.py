@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import time
 from collections import deque
 from pathlib import Path
@@ -22,6 +21,7 @@ from soft_control.core.reference import Blend, Circle361, SampledTrajectory, Set
 from soft_control.core.safety import SafetyMonitor, VelocityEstimator
 from soft_control.ros.pbac_node import PbacParams, _per_joint, build_controller, load_model_text
 from soft_model import conversions as conv
+from soft_model.ros.node_main import set_realtime
 
 
 class HeldSample:
@@ -86,13 +86,7 @@ class PbacNode(Node):
                                  reliability=ReliabilityPolicy.RELIABLE)
             self.create_subscription(String, "/robot_description", self._on_description, latched)
             self.get_logger().info("waiting for /robot_description (no model_file given)")
-        if self.p.rt_priority > 0:
-            try:
-                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.p.rt_priority))
-                self.get_logger().info(f"SCHED_FIFO priority {self.p.rt_priority}")
-            except (OSError, AttributeError) as exc:
-                self.get_logger().warning(
-                    f"rt_priority {self.p.rt_priority}: not permitted ({exc}); normal priority")
+        set_realtime(self.get_logger(), self.p.rt_priority)
         self.timer = self.create_timer(1.0 / self.p.rate_hz, self._tick)
 
     # ------------------------------------------------------------------ setup

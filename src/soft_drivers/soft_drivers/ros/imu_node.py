@@ -24,7 +24,7 @@ from soft_drivers.core.mpu6050 import ACCEL_RANGES_G, GYRO_RANGES_DPS, MPU6050, 
 from soft_drivers.core.orientation import ComplementaryFilter
 from soft_drivers.ros.hil import load_plugin
 from soft_model.conversions import fill_imu
-from soft_model.ros.node_main import run_node
+from soft_model.ros.node_main import run_node, set_realtime
 from soft_model.ros.params import ParameterError, declare_and_read, describe, param
 
 USAGE_HEAD = """usage: imu [-h] [--ros-args -p NAME:=VALUE ... | --params-file FILE]
@@ -47,6 +47,8 @@ class ImuParams:
     address: int = param(0x68, "MPU-6050 7-bit address (104 = 0x68; 105 = 0x69 with AD0 high)",
                          range=(0x08, 0x77))
     rate: float = param(200.0, "sample/publish rate (SMPLRT_DIV follows)", unit="Hz", range=(4.0, 1000.0))
+    rt_priority: int = param(
+        0, "run the node's executor thread with SCHED_FIFO at this priority (0: normal)", range=(0, 99))
     accel_range_g: int = param(4, "accelerometer full scale", unit="g", choices=ACCEL_RANGES_G)
     gyro_range_dps: int = param(500, "gyro full scale", unit="deg/s", choices=GYRO_RANGES_DPS)
     dlpf_cfg: int = param(3, "DLPF_CFG (3: 44 Hz accel / 42 Hz gyro bandwidth)", range=(0, 6))
@@ -122,6 +124,7 @@ class ImuNode(Node):
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.timer = self.create_timer(1.0 / self.rate, self.on_timer)
         self.diag_timer = self.create_timer(diag_period, self.publish_diagnostics)
+        set_realtime(self.get_logger(), p.rt_priority)
         self.get_logger().info(f"{self.hardware_id} rate={self.rate} Hz accel ±{cfg.accel_range_g} g "
                                f"gyro ±{cfg.gyro_range_dps} deg/s dlpf={cfg.dlpf_cfg} frame={self.frame_id}")
 

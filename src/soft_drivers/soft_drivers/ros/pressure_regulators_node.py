@@ -34,7 +34,7 @@ from soft_model.conversions import (
     fill_fluid_pressure,
     pressure_command_to_array,
 )
-from soft_model.ros.node_main import run_node
+from soft_model.ros.node_main import run_node, set_realtime
 from soft_model.ros.params import declare_and_read, describe, param, resolve_file
 
 USAGE_HEAD = """usage: pressure_regulators [-h] [--ros-args -p NAME:=VALUE ... | --params-file FILE]
@@ -59,6 +59,8 @@ class RegulatorParams:
     backend: str = param("fake", "hardware backend", choices=BACKENDS)
     n_channels: int = param(3, "number of regulators = bellows, in bellow order", range=(1, 32))
     rate: float = param(125.0, "read/publish rate (>= 100 for the contract)", unit="Hz", range=(1.0, 1000.0))
+    rt_priority: int = param(
+        0, "run the node's executor thread with SCHED_FIFO at this priority (0: normal)", range=(0, 99))
     command_timeout: float = param(
         0.2, "watchdog: no valid command for this long vents to 0 Pa", unit="s", range=(0.01, 60.0)
     )
@@ -182,6 +184,7 @@ class PressureRegulatorsNode(Node):
             self.sub = self.create_subscription(Float64MultiArray, "/pressure/command", self.on_command, 10)
             self.timer = self.create_timer(1.0 / rate, self.on_timer)
             self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
+            set_realtime(self.get_logger(), p.rt_priority)
         except Exception:
             self.vent_and_close()
             raise

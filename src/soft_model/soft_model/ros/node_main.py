@@ -45,6 +45,23 @@ class ExitOn:
     during_spin: bool = False
 
 
+def set_realtime(logger: Any, priority: int) -> bool:
+    """Run the calling thread with SCHED_FIFO at ``priority`` (1-99; 0: leave it). Call it from the
+    executor's thread before spinning; threads started earlier (DDS) keep their policy. Logs the
+    outcome (a warning if not permitted) and returns whether it took effect."""
+    if priority <= 0:
+        return False
+    import os
+
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(int(priority)))
+    except (OSError, AttributeError) as exc:
+        logger.warning(f"rt_priority {priority}: not permitted ({exc}); normal priority")
+        return False
+    logger.info(f"SCHED_FIFO priority {priority}")
+    return True
+
+
 #: A bad parameter or configuration file (``ParameterError`` is a ``ValueError``): exit 2.
 BAD_PARAMETERS = ExitOn((ValueError,), 2)
 #: A bus or port that cannot be opened: exit 1.

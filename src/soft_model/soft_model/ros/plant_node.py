@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import importlib
 import math
-import os
 import sys
 import time
 from dataclasses import dataclass
@@ -42,7 +41,7 @@ import numpy as np
 import yaml
 
 from soft_model.core.lie import exp_so3
-from soft_model.ros.node_main import MODEL_ERRORS, run_node
+from soft_model.ros.node_main import MODEL_ERRORS, run_node, set_realtime
 from soft_model.ros.params import (
     ParameterError,
     declare_and_read,
@@ -340,11 +339,7 @@ def _make_node_class() -> type:
             self.wall0 = time.monotonic()  # after the JIT warm-up: no catch-up burst at start
             if p.time_mode == "realtime":
                 self.timer = self.create_timer(1.0 / p.publish_rate_hz, self.on_timer)
-                if p.rt_priority > 0:
-                    try:  # the executor thread only (DDS threads keep their policy)
-                        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(p.rt_priority))
-                    except (OSError, AttributeError) as exc:
-                        self.get_logger().warning(f"rt_priority {p.rt_priority}: not permitted ({exc})")
+                set_realtime(self.get_logger(), p.rt_priority)  # the executor thread only
             self.get_logger().info(
                 f"model {p.model_file}: {self.desc.n_links} link(s), effects {', '.join(self.model.names)}; "
                 f"{p.rate_hz:g} Hz trapezoid, {p.time_mode}, pressures at {p.publish_rate_hz:g} Hz"
