@@ -205,6 +205,19 @@ def project(theta: np.ndarray, lo: np.ndarray, hi: np.ndarray, A: np.ndarray, b:
     return th
 
 
+@dataclass
+class _Window:
+    """A recording window of the composite term: start time [s] and rate, the time integrals of
+    q, qd and the applied force over the periods so far, and their number."""
+
+    t0: float
+    qd0: np.ndarray
+    int_q: np.ndarray
+    int_qd: np.ndarray
+    int_tau: np.ndarray
+    periods: int = 0
+
+
 @dataclass(frozen=True)
 class CompositeSettings:
     """Composite / concurrent-learning adaptation (see module docstring and :class:`HistoryStack`).
@@ -389,7 +402,7 @@ class PBAC:
         self._Wh = self.allocator.G_pinv
         self._prev: tuple[float, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._prev_acc: np.ndarray | None = None
-        self._win: list | None = None  # the recording window: t0, qd0, int q, int qd, int tau, periods
+        self._win: _Window | None = None
         self._n_windows = 1
 
     @property
@@ -440,38 +453,36 @@ class PBAC:
             return
         w = self._win
         if w is None:
-            nq = qp.size
-            w = self._win = [tp, qdp.copy(), np.zeros(nq), np.zeros(nq), np.zeros(taup.size), 0]
-        w[2] += 0.5 * h * (qp + q)
-        w[3] += 0.5 * h * (qdp + qd)
-        w[4] += h * taup
-        w[5] += 1
-        if w[5] < self.composite.window:
+            w = self._win = _Window(tp, qdp.copy(), np.zeros(qp.size), np.zeros(qp.size), np.zeros(taup.size))
+        w.int_q += 0.5 * h * (qp + q)
+        w.int_qd += 0.5 * h * (qdp + qd)
+        w.int_tau += h * taup
+        w.periods += 1
+        if w.periods < self.composite.window:
             return
         self._win = None
-        t0 = w[0]
-        T = t - t0
-        qm, qdm, tau0 = w[2] / T, w[3] / T, w[4] / T
-        acc = (qd - w[1]) / T
+        T = t - w.t0
+        t_mid = w.t0 + 0.5 * T
+        qm, qdm, tau0 = w.int_q / T, w.int_qd / T, w.int_tau / T
+        acc = (qd - w.qd0) / T
         acc_prev = self._prev_acc
         self._prev_acc = acc
         n_win = self._n_windows
         self._n_windows += 1
         if acc_prev is None or n_win % self.composite.record_every:
             return
-        h = T
-        h0, Y = self.model.slotine_li(t0 + 0.5 * h, qm, qdm, qdm, acc)
+        h0, Y = self.model.slotine_li(t_mid, qm, qdm, qdm, acc)
         Z = self._Wh @ Y
         z = self._Wh @ (tau0 - h0)
         if self.stack.novelty(Z) < self.composite.min_novelty:
             return
         # smoothness: the force of the acceleration change, M (a_k - a_{k-1}), in Pa vs the point's force
         # (the terms are affine in qdd_r: their difference at qdd_r = a_k and a_{k-1} is M (a_k - a_{k-1}))
-        h1, Y1 = self.model.slotine_li(t0 + 0.5 * h, qm, qdm, qdm, acc_prev)
+        h1, Y1 = self.model.slotine_li(t_mid, qm, qdm, qdm, acc_prev)
         jump = float(np.linalg.norm(self._Wh @ ((h0 - h1) + (Y - Y1) @ self.theta)))
         if jump > self.composite.max_accel_jump * (float(np.linalg.norm(z)) + self.composite.p_floor):
             return
-        self.stack.offer(Z, z, t0 + 0.5 * h)
+        self.stack.offer(Z, z, t_mid)
 
     def evaluate(self, t: float, q: np.ndarray, qd: np.ndarray, ref: RefSample, theta: np.ndarray
                  ) -> tuple[ControlOutput, np.ndarray]:

@@ -772,10 +772,15 @@ def equation_error(
     from .effects.base import EvalContext
 
     effs = model_effects(model)
+    # effects with states: those driven by the motion alone (friction) are integrated along the
+    # measured path; the others (creep, lag) need the simulation and are left to the output error
+    stateful = {n for n, e in effs.items() if e.n_states()}
+    on_path = {n for n in stateful if getattr(effs[n], "has_path_states", False)}
+    skipped = stateful - on_path
     lin = []  # (name, effect, indices in theta of the free linear params, their regressor columns)
     for n, e in effs.items():
-        if e.n_states() and not getattr(e, "has_path_states", False):
-            continue  # creep, lag: their force needs states; left to the output error
+        if n in skipped:
+            continue
         mask = np.asarray(e.linear_mask(), bool)
         if mask.size and mask.any():
             ix = np.where(mask)[0]
@@ -821,15 +826,13 @@ def equation_error(
             idx = idx[speed[idx] <= thr]
         idx = idx[:: max(1, len(idx) // max_rows)]
         U = np.stack([np.interp(e.t[idx], e.t_u, e.U[:, b]) for b in range(e.U.shape[1])], axis=1)
-        # states driven by the motion alone (friction), integrated along a more strongly filtered path
-        path_z: dict[str, np.ndarray | None] = {
-            n: None for n, eff in effs.items() if eff.n_states() and getattr(eff, "has_path_states", False)
-        }
-        if path_z:
+        # their states along a more strongly filtered path
+        path_z: dict[str, np.ndarray] = {}
+        if on_path:
             wp = min(path_window_s, e.duration / 4)
             qp = np.where(meas, smooth_derivative(e.t, e.q, window_s=wp, deriv=0), fill)
             qdp = np.where(meas, smooth_derivative(e.t, e.q, window_s=wp, deriv=1), fill_d)
-            path_z = {n: effs[n].path_states(e.t, qp, qdp) for n in path_z}
+            path_z = {n: effs[n].path_states(e.t, qp, qdp) for n in on_path}
         for r, i in enumerate(idx):
             lagrangian(body, ws, q[i], qd[i])
             M = np.array(ws.M, float)
@@ -839,12 +842,9 @@ def equation_error(
             lhs = M @ qdd[i] + np.asarray(ws.C) @ qd[i]
             cols = []
             for n, eff in effs.items():
-                if eff.n_states():
-                    if path_z.get(n) is None:
-                        continue  # creep/lag: their force needs states; left to the output error
-                    ctx.z = path_z[n][i]
-                else:
-                    ctx.z = np.zeros(0)
+                if n in skipped:
+                    continue
+                ctx.z = path_z[n][i] if n in on_path else np.zeros(0)
                 am = eff.added_mass(ctx)
                 if am is not None:
                     lhs = lhs + np.asarray(am) @ qdd[i]

@@ -46,6 +46,13 @@ from .model import (
 )
 
 METHODS = ("trapezoid", "reference")
+
+
+def _diverged(t: float, detail: str = "", where: str = "at") -> FloatingPointError:
+    """The one-line error of a trapezoid step that diverged at (or after) time t [s]."""
+    msg = f"simulate: the trapezoid diverged {where} t = {t:g} s (try a higher f_s)"
+    return FloatingPointError(f"{msg}: {detail}" if detail else msg)
+
 NEWTON = ("relinearized", "frozen")
 
 
@@ -352,9 +359,6 @@ class TrapezoidStepper:
         self.stats = np.zeros(5, dtype=np.int64)
         self.halved = 0  # steps of ``step`` retried as half steps
         self._u = np.zeros(model.n_bellows)  # pressures of the current state (for half steps)
-        # backups (x, scale, u) per halving level: no allocation per step
-        self._bk = [(np.zeros(nx), np.zeros(nx), np.zeros(model.n_bellows))
-                    for _ in range(int(st.max_halvings) + 1)]  # fmt: skip
         self._max_it = int(st.max_newton)
         self._every = int(st.jacobian_every)
         self._use_kg = bool(st.gravity_stiffness) and "gravity" in model.effects
@@ -438,25 +442,24 @@ class TrapezoidStepper:
         return self.x
 
     def _advance(self, u: np.ndarray, h: float, halvings: int) -> None:
-        """One step of h to pressures u, or two half steps if it diverges and halvings > 0."""
+        """One step of h to pressures u, or two half steps if it diverges and halvings > 0.
+
+        A step that diverges leaves t, x, f, scale and the current pressures untouched (every step
+        writes them only once its iterate is accepted), so the half steps start from them.
+        """
         if halvings <= 0:
             self._single_step(u, h)
             return
-        x0, sc0, u0 = self._bk[halvings]
-        x0[:], sc0[:], u0[:] = self.x, self.scale, self._u
-        t0 = self.t
         try:
             self._single_step(u, h)
             return
         except FloatingPointError:
             pass
-        self.x[:], self.scale[:], self._u[:] = x0, sc0, u0
-        self.t = t0
         self.stats[4] = 0
-        # the kernels build the Newton matrix from the last evaluated state: evaluate the restored one
+        # the kernels build the Newton matrix from the last evaluated state, the diverged iterate's
         self.evaluate(self.t, self.x, self._u, self.f)
         self.halved += 1
-        self._advance(0.5 * (u0 + u), 0.5 * h, halvings - 1)
+        self._advance(0.5 * (self._u + u), 0.5 * h, halvings - 1)
         self._advance(u, 0.5 * h, halvings - 1)
 
     def _single_step(self, u: np.ndarray, h: float) -> None:
@@ -464,9 +467,7 @@ class TrapezoidStepper:
         try:
             self._single_step_raw(u, h)
         except np.linalg.LinAlgError as exc:  # a NaN / singular Newton matrix
-            raise FloatingPointError(
-                f"simulate: the trapezoid diverged at t = {self.t + h:g} s (try a higher f_s): {exc}"
-            ) from None
+            raise _diverged(self.t + h, str(exc)) from None
 
     def _single_step_raw(self, u: np.ndarray, h: float) -> None:
         rebuild = self.n % self._every == 0 or h != self._h_built
@@ -484,9 +485,7 @@ class TrapezoidStepper:
                     self._tol, self._max_it, rebuild, self._use_kg, self.Hinv, self._W, self.stats,
                 )  # fmt: skip
             if it < 0:
-                raise FloatingPointError(
-                    f"simulate: the trapezoid diverged at t = {t1:g} s (try a higher f_s)"
-                )
+                raise _diverged(t1)
         else:
             self._step_python(t1, h, u, rebuild)
         self._h_built = h
@@ -557,7 +556,7 @@ class TrapezoidStepper:
         """Take the iterate w (and f(w)) as the new state; FloatingPointError if it is not finite."""
         if not np.all(np.isfinite(w)):
             self.stats[4] = 1
-            raise FloatingPointError(f"simulate: the trapezoid diverged at t = {t1:g} s (try a higher f_s)")
+            raise _diverged(t1)
         self.x[:] = w
         self.f[:] = fw
         np.maximum(self.scale, np.abs(self.x), out=self.scale)
@@ -656,13 +655,9 @@ class TrapezoidStepper:
                         self.Hinv, self._W, self.stats, self._relin,
                     )  # fmt: skip
                 except np.linalg.LinAlgError as exc:  # a NaN / singular Newton matrix
-                    raise FloatingPointError(
-                        f"simulate: the trapezoid diverged after t = {self.t:g} s (try a higher f_s): {exc}"
-                    ) from None
+                    raise _diverged(self.t, str(exc), where="after") from None
                 if bad:
-                    raise FloatingPointError(
-                        f"simulate: the trapezoid diverged at t = {t_grid[bad]:g} s (try a higher f_s)"
-                    )
+                    raise _diverged(t_grid[bad])
                 self.n += i1 - i0
                 self.t = float(t_grid[i1])
                 if progress is not None:

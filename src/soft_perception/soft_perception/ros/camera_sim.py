@@ -147,8 +147,7 @@ class RgbdCameraSensor:
     def warm_up(self, q: np.ndarray, qd: np.ndarray) -> None:
         """Render one frame of q (nq,) without publishing: the plant calls this before its clock
         starts, so that the first real frame does not stall it (kernels, OpenCV initialisation)."""
-        pts, g_tip = backbone(self.body, np.asarray(q, float), 16), tip_pose(self.body, np.asarray(q, float))
-        self.renderer.render(pts, g_tip, None)
+        self._render(np.asarray(q, float), np.asarray(qd, float))
 
     def update(self, t_ns: int, q: np.ndarray, qd: np.ndarray, pressures: np.ndarray) -> None:
         """Render and publish one frame of configuration q (nq,) moving with qd (nq,) at t_ns [ns]."""
@@ -173,13 +172,17 @@ class RgbdCameraSensor:
             except Exception as exc:  # noqa: BLE001 - a failed frame must not kill the plant's camera
                 self.node.get_logger().error(f"RgbdCameraSensor: frame failed: {exc}")
 
-    def _publish(self, t_ns: int, q: np.ndarray, qd: np.ndarray) -> None:
+    def _render(self, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rgb, depth) of configuration q moving with qd (motion blur if ``exposure``)."""
         pts, g_tip = backbone(self.body, q, 16), tip_pose(self.body, q)
         vel = None
         if self.renderer.noise.exposure > 0:
             off, h = self.renderer.scene.marker_offset, 1e-3
             vel = (marker_position(self.body, q + h * qd, off) - marker_position(self.body, q, off)) / h
-        rgb, depth = self.renderer.render(pts, g_tip, vel)
+        return self.renderer.render(pts, g_tip, vel)
+
+    def _publish(self, t_ns: int, q: np.ndarray, qd: np.ndarray) -> None:
+        rgb, depth = self._render(q, qd)
         self.pub_color.publish(cv.fill_image(self._Image(), rgb, t_ns=t_ns, frame_id=OPTICAL_FRAME))
         self.pub_depth.publish(cv.fill_image(self._Image(), depth, t_ns=t_ns, frame_id=OPTICAL_FRAME))
         intr = self.intr

@@ -39,12 +39,12 @@ X_BREAK = 0.8
 
 @dataclass(frozen=True, eq=False)
 class CoulombFriction(EffectBase):
-    """Dahl dry friction on every joint.
+    """Elasto-plastic dry friction with pre-sliding on every joint.
 
     Attributes:
         mu: sliding friction levels, (N, 3).
         slip: pre-sliding displacements s (unit of q), (N, 3).
-        v_eps: smoothing velocities of |qdot| (unit of qdot), (N, 3).
+        v_eps: velocities below which the sign of qdot is smoothed (unit of qdot), (N, 3).
     """
 
     name: ClassVar[str] = "coulomb_friction"
@@ -135,8 +135,9 @@ class CoulombFriction(EffectBase):
         span = np.array(DEFAULT_SLIP * (self.nq // 3)) * 10.0
         for j in range(self.nq):
             col = q[:, j][np.isfinite(q[:, j])]
-            if col.size > 10 and np.percentile(np.abs(col - np.median(col)), 95) > 0:
-                span[j] = np.percentile(np.abs(col - np.median(col)), 95)
+            p95 = np.percentile(np.abs(col - np.median(col)), 95) if col.size > 10 else 0.0
+            if p95 > 0:
+                span[j] = p95
         return [np.concatenate([self.mu.ravel(), f * span]) for f in (0.01, 0.02, 0.05)]
 
     def force(self, ctx: EvalContext) -> np.ndarray:
