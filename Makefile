@@ -39,11 +39,14 @@ $(PY):
 	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11), f"need Python 3.11, got {sys.version}"'
 	$(PYTHON) -m venv $(VENV)
 
-$(STAMP): requirements.txt $(foreach p,$(PKGS),src/$(p)/setup.py src/$(p)/setup.cfg) | $(PY)
+$(STAMP): requirements.txt $(foreach p,$(PKGS),src/$(p)/setup.py src/$(p)/setup.cfg) \
+		interfaces/tf2_msgs/CMakeLists.txt scripts/build_tf2_msgs.sh | $(PY)
 	$(PY) -m pip install --disable-pip-version-check $$(grep -E '^(pip|setuptools|wheel)==' requirements.txt)
 	$(PY) -m pip install --disable-pip-version-check -r requirements.txt
 	$(PY) -m pip install --disable-pip-version-check --no-deps --no-build-isolation \
 		$(foreach p,$(PKGS),-e src/$(p))
+	@# tf2_msgs/msg/TFMessage has no wheel: generate and build it from the rosidl wheels (~35 s)
+	bash scripts/build_tf2_msgs.sh $(VENV)
 	@# compile the numba kernels once (cached next to the sources) instead of in every first node/test
 	$(PY) -m soft_model.tools.warmup
 	@touch $@
