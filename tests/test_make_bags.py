@@ -58,3 +58,85 @@ def test_unknown_design_or_kind_is_refused() -> None:
         mb.programme("train", 30.0, "nope")
     with pytest.raises(ValueError):
         mb.programme("test")
+
+
+# ----------------------------------------------------------------------------------------------
+# the generic programme (one experiment for every effect, drawn from a seed)
+# ----------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", [0, 1, 7, 123])
+def test_generic_programme_covers_every_segment_kind_within_the_limits(seed: int) -> None:
+    for kind, dur in (("train", 60.0), ("val", 40.0)):
+        g = mb.generic_programme(kind, seed)
+        assert len(g.t) == int(dur * 1000) and g.pressures.shape == (len(g.t), 3)
+        assert {s.kind for s in g.segments} == set(mb.SEGMENT_KINDS), (kind, seed)
+        assert g.command.min() >= mb.LIMITS.p_min and g.command.max() <= mb.LIMITS.p_max
+        # the regulator's first-order response of a bounded command stays within its bounds
+        assert g.pressures.min() >= mb.LIMITS.p_min - 1e-6 and g.pressures.max() <= mb.LIMITS.p_max + 1e-6
+        ends = [s.start + s.duration for s in g.segments]
+        assert all(a.start >= 0 for a in g.segments) and max(ends) <= dur
+        assert all(b.start >= e - 1e-9 for b, e in zip(g.segments[1:], ends[:-1], strict=False))
+
+
+@pytest.mark.parametrize("seed", [2, 5])
+def test_generic_segments_command_what_their_kind_says(seed: int) -> None:
+    """Each segment's command, read back from the signal: which bellows move, sign, equality."""
+    g = mb.generic_programme("train", seed)
+    for s in g.segments:
+        a, b = int(round(s.start * 1000)), int(round((s.start + s.duration) * 1000))
+        c = g.command[a:b]
+        active = np.flatnonzero(np.abs(c).max(axis=0) > 0)
+        if s.kind in ("step_one", "hold", "release", "sweep_one", "chirp"):
+            assert list(active) == list(s.bellows) and len(s.bellows) == 1, s
+        if s.kind in ("elongation", "vacuum"):
+            assert np.allclose(c[:, 0], c[:, 1]) and np.allclose(c[:, 1], c[:, 2]), s
+            assert (c.min() < -5e3) if s.kind == "vacuum" else (c.min() >= 0 and c.max() > 10e3), s
+        if s.kind in ("release", "hold"):
+            # a large bend, then the bellow vented at once (free oscillation / recovery)
+            drop = np.flatnonzero(np.diff(c[:, s.bellows[0]]) < -0.5 * s.level)
+            assert len(drop) == 1, s
+        if s.kind == "sweep_all":
+            # a heading sweep: the bellows peak at different times (phases 0, 120, 240 deg)
+            assert len(set(np.argmax(c, axis=0))) == 3, s
+        if s.kind == "chirp":
+            # zero crossings of the mean-free command get denser: the frequency rises
+            x = c[:, s.bellows[0]] - c[:, s.bellows[0]].mean()
+            zc = np.flatnonzero(np.diff(np.sign(x)) != 0)
+            half = len(x) // 2
+            assert np.sum(zc >= half) > 1.5 * np.sum(zc < half), s
+
+
+def test_generic_programme_is_deterministic_given_the_seed_and_train_differs_from_val() -> None:
+    a, b = mb.generic_programme("train", 4), mb.generic_programme("train", 4)
+    assert np.array_equal(a.pressures, b.pressures) and a.segments == b.segments
+    assert not np.allclose(a.pressures[:40000], mb.generic_programme("val", 4).pressures)
+    assert not np.allclose(a.pressures, mb.generic_programme("train", 5).pressures)
+    assert mb.draw_truth("actuator_lag", 4) == mb.draw_truth("actuator_lag", 4)
+    assert mb.draw_truth("actuator_lag", 4) != mb.draw_truth("actuator_lag", 5)
+
+
+@pytest.mark.parametrize("hidden", ["none", *mb.HIDDEN])
+def test_drawn_truth_is_a_valid_model_near_the_library_values(hidden: str) -> None:
+    from soft_model.core.model import build_model
+
+    for seed in range(5):
+        eff = mb.draw_truth(hidden, seed)
+        build_model(mb.generic_description(hidden), eff)  # validated by the effects' constructors
+        for name, params in mb.BASELINE_PARAMS.items():
+            for p, v in params.items():
+                ratio = np.asarray(eff[name][p], float) / np.asarray(v, float)
+                assert np.all(np.abs(np.log(ratio)) <= mb.DRAW_SPREAD + 1e-12), (name, p, ratio)
+        if hidden == "hyperelastic_stiffening":
+            a1, a2, _, a4, a5, _ = eff[hidden]["alpha"][0]
+            # at rest (tanh 0 = 0) the stiffness is the drawn baseline's, and it grows with strain
+            assert a1 - a2 == pytest.approx(eff["linear_elasticity"]["k_e"][0])
+            assert a4 - a5 == pytest.approx(eff["linear_elasticity"]["k_b"][0])
+            assert a2 > 0 and a5 > 0
+        if hidden == "actuator_lag":
+            assert 0.05 <= eff[hidden]["time_constant"] <= 0.25
+
+
+def test_generic_cli_refuses_a_too_short_duration(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    assert mb.main(["--out", str(tmp_path), "--programme", "generic", "--duration", "30"]) == 2
+    assert "60 s" in capsys.readouterr().err

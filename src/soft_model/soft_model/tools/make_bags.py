@@ -4,7 +4,10 @@ For each effect of the library that the baseline model lacks, a "true" model = b
 that effect is simulated offline with the core model (``soft_model.core.integrate.simulate``,
 no ROS graph), driven by two different pressure programmes (train and validation), and
 written as contract bags with realistic measurement noise. A control pair has nothing
-hidden. The bags are what the simulated plant would publish for the same inputs: measured
+hidden. ``--programme generic`` instead runs one programme for every effect (the experiment a
+lab runs once on a new robot: steps, holds, releases, sweeps, chirps, elongation and vacuum in an
+order and at levels drawn from ``--seed``), with the true parameters drawn from the seed too.
+The bags are what the simulated plant would publish for the same inputs: measured
 pressures ``/bellow<k>/pressure``, the noisy estimate ``/joint_states``, ``/tip/position`` at
 camera rate, the ground truth ``/sim/joint_states`` and ``/robot_description`` (latched), whose
 robot name ends in ``_SIMULATED`` and whose YAML and bag metadata say what is hidden.
@@ -13,6 +16,7 @@ Usage::
 
     soft-make-bags --out bags/                       # all effects + control
     soft-make-bags --out bags/ --effect viscoelastic_creep --effect none
+    soft-make-bags --out /tmp/g3 --programme generic --seed 3 --effect tip_payload
 """
 
 from __future__ import annotations
@@ -23,7 +27,8 @@ import math
 import shutil
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -149,10 +154,15 @@ def true_effects(hidden: str) -> dict[str, dict[str, Any]]:
 class _Programme:
     """Builds a commanded pressure signal (T, 3) [Pa] segment by segment on a fine grid."""
 
-    def __init__(self, rate: float = 1000.0) -> None:
+    def __init__(self, rate: float = 1000.0, offset: int = 0) -> None:
         self.rate = rate
         self.parts: list[np.ndarray] = []
         self.t_end = 0.0
+        self.offset = offset
+
+    def samples(self) -> int:
+        """Samples so far (plus ``offset``, the samples of a programme this one continues)."""
+        return self.offset + sum(len(p) for p in self.parts)
 
     def _grid(self, dur: float) -> np.ndarray:
         n = int(round(dur * self.rate))
@@ -418,6 +428,250 @@ def programme(kind: str, duration: float = 30.0, design: str = "standard") -> tu
 
 
 # ----------------------------------------------------------------------------------------------
+# the generic programme: one experiment a lab runs once on a new robot, for every effect
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ProgrammeLimits:
+    """What the generic programme may command (the robot's working range within the regulators').
+
+    Attributes:
+        p_min, p_max: commanded pressure range [Pa] (gauge); the regulators of
+            config/drivers/pressure_regulators.yaml clamp at +-100 kPa, the thesis trunk bends to
+            about 0.7 rad at 50 kPa and its bellows are not made for more than -20 kPa of vacuum.
+        time_constant: first-order response of the regulators [s] (config: 0.05 s).
+        f_max: highest chirp frequency [Hz] (the regulators pass about 1 / (2 pi 0.05 s) = 3 Hz
+            with little loss; above, the chirp's amplitude falls by the regulator's response).
+    """
+
+    p_min: float = -20e3
+    p_max: float = 50e3
+    time_constant: float = 0.05
+    f_max: float = 10.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.p_min) and math.isfinite(self.p_max) and self.p_min < 0 < self.p_max):
+            raise ValueError(f"p_min, p_max: got {self.p_min}, {self.p_max}, expected p_min < 0 < p_max")
+        if not self.time_constant > 0:
+            raise ValueError(f"time_constant: got {self.time_constant}, expected > 0 s")
+        if not self.f_max > 0:
+            raise ValueError(f"f_max: got {self.f_max}, expected > 0 Hz")
+
+
+LIMITS = ProgrammeLimits()
+"""Limits of the generic programme (and of the separating-experiment search)."""
+
+SEGMENT_KINDS: tuple[str, ...] = (
+    "step_one",
+    "step_all",
+    "hold",
+    "release",
+    "sweep_one",
+    "sweep_all",
+    "chirp",
+    "elongation",
+    "vacuum",
+)
+"""Segments of the generic programme: a pressure staircase on one bellow; a fast step train over
+all bellows; a long hold of one bellow then rest; a large bend released into free oscillation; a
+slow ramp up and down of one bellow; a heading sweep of all bellows; a chirp on one bellow; equal
+pressures on all bellows (elongation steps); vacuum on all bellows."""
+
+GENERIC_DURATION = {"train": 60.0, "val": 40.0}
+"""Default duration [s] of the generic train and validation bags."""
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One segment of the generic programme: ``kind`` from ``start`` [s] for ``duration`` [s]."""
+
+    kind: str
+    start: float
+    duration: float
+    bellows: tuple[int, ...]
+    level: float
+
+    def __post_init__(self) -> None:
+        if self.kind not in SEGMENT_KINDS:
+            raise ValueError(f"kind: got {self.kind!r}, expected one of {SEGMENT_KINDS}")
+        if not self.duration > 0:
+            raise ValueError(f"duration: got {self.duration}, expected > 0 s")
+
+
+@dataclass(frozen=True)
+class GenericProgramme:
+    """The generic programme of one bag: t (T,) [s] at 1 kHz, measured regulator pressures (T, 3)
+    [Pa], the command (T, 3) [Pa] and the segments in order."""
+
+    t: np.ndarray
+    pressures: np.ndarray
+    command: np.ndarray
+    segments: tuple[Segment, ...]
+
+
+def _segment(pr: _Programme, kind: str, rng: np.random.Generator, lim: ProgrammeLimits) -> Segment:
+    """Append one segment of ``kind`` with random bellows and levels to ``pr``; returns it."""
+    k, z = 1000.0, [0.0, 0.0, 0.0]
+    top = min(lim.p_max, 50 * k)
+    n0 = pr.samples()
+    b = int(rng.integers(3))
+
+    def one(level: float) -> list[float]:
+        return [level if j == b else 0.0 for j in range(3)]
+
+    if kind == "step_one":
+        lv = np.sort(rng.uniform(10 * k, top, 3))[:: 1 if rng.random() < 0.5 else -1]
+        level = float(lv.max())
+        pr.steps(float(rng.uniform(0.8, 1.1)), [one(float(v)) for v in lv]).hold(1.0, z)
+    elif kind == "step_all":
+        level = 0.0
+        for _ in range(5):
+            p = rng.uniform(0.0, 0.8 * top, 3) * (rng.random(3) < 0.6)
+            level = max(level, float(p.max()))
+            pr.hold(float(rng.uniform(0.4, 0.6)), p)
+        pr.hold(0.6, z)
+    elif kind == "hold":
+        level = float(rng.uniform(25 * k, 0.9 * top))
+        pr.hold(float(rng.uniform(2.5, 3.5)), one(level)).hold(float(rng.uniform(1.5, 2.0)), z)
+    elif kind == "release":
+        level = float(rng.uniform(0.8 * top, top))
+        pr.hold(float(rng.uniform(1.2, 1.6)), one(level)).hold(2.2, z)
+    elif kind == "sweep_one":
+        level = float(rng.uniform(25 * k, 0.9 * top))
+        up = float(rng.uniform(1.5, 2.2))
+        pr.ramp(up, z, one(level)).ramp(up, one(level), z).hold(0.5, z)
+    elif kind == "sweep_all":
+        level = float(rng.uniform(25 * k, 0.9 * top))
+        b = -1
+        pr.sweep(
+            float(rng.uniform(4.0, 5.0)),
+            0.0,
+            level,
+            float(rng.uniform(0.25, 0.4)),
+            1.0 if rng.random() < 0.5 else -1.0,
+            1.0,
+        ).hold(0.5, z)
+    elif kind == "chirp":
+        level = float(rng.uniform(12 * k, 25 * k))
+        f1 = float(rng.uniform(0.6, 1.0)) * lim.f_max
+        pr.chirp(float(rng.uniform(3.5, 4.5)), b, level, float(rng.uniform(0.3, 0.8)), f1).hold(0.5, z)
+    elif kind == "elongation":
+        b = -1
+        lv = rng.uniform(12 * k, 0.8 * top, 2)
+        level = float(lv.max())
+        pr.steps(float(rng.uniform(1.0, 1.4)), [[float(v)] * 3 for v in lv]).hold(0.8, z)
+    else:  # vacuum
+        b = -1
+        level = float(rng.uniform(0.5, 1.0) * lim.p_min)
+        pr.hold(float(rng.uniform(1.5, 2.0)), [level] * 3).hold(1.2, z)
+    bellows = (0, 1, 2) if b < 0 else (b,)
+    return Segment(kind, n0 / pr.rate, (pr.samples() - n0) / pr.rate, bellows, level)
+
+
+def generic_programme(
+    kind: str, seed: int, duration: float | None = None, limits: ProgrammeLimits = LIMITS
+) -> GenericProgramme:
+    """The generic programme of a ``kind`` ("train" or "val") bag from ``seed``.
+
+    Every segment kind of :data:`SEGMENT_KINDS` once, in random order, each with random bellows
+    and levels; then further random segments while they fit; rest until ``duration`` (default
+    :data:`GENERIC_DURATION`). Train and validation draw from different streams of the seed, so
+    their inputs differ. Commands stay within ``limits``; the measured pressure is the command
+    through the regulators' first-order response.
+    """
+    if kind not in GENERIC_DURATION:
+        raise ValueError(f"kind: got {kind!r}, expected 'train' or 'val'")
+    dur = GENERIC_DURATION[kind] if duration is None else float(duration)
+    if not dur >= 40.0:
+        raise ValueError(f"duration: got {dur} s, expected >= 40 s (every segment kind once)")
+    rng = np.random.default_rng([int(seed), 0 if kind == "train" else 1])
+    pr = _Programme()
+    pr.hold(0.5, [0.0, 0.0, 0.0])
+    segs = [_segment(pr, str(kd), rng, limits) for kd in rng.permutation(SEGMENT_KINDS)]
+    n_end = int(round((dur - 0.5) * pr.rate))
+    while True:
+        trial = _Programme(pr.rate, pr.samples())
+        state = rng.bit_generator.state
+        seg = _segment(trial, str(rng.choice(SEGMENT_KINDS)), rng, limits)
+        if trial.samples() > n_end:
+            rng.bit_generator.state = state
+            break
+        pr.parts += trial.parts
+        segs.append(seg)
+    n = int(round(dur * pr.rate))
+    if pr.samples() > n:
+        raise ValueError(f"duration: {dur} s is too short for the segments ({pr.samples() / pr.rate:.1f} s)")
+    pr.parts.append(np.zeros((n - pr.samples(), 3)))
+    cmd = np.clip(np.concatenate(pr.parts), limits.p_min, limits.p_max)
+    pr.parts = [cmd]
+    t, u = pr.signal(tau_reg=limits.time_constant)
+    return GenericProgramme(t, u, cmd, tuple(segs))
+
+
+DRAW_SPREAD = 0.2
+"""Relative spread of the drawn true baseline parameters (uniform in log, +-20 %)."""
+
+
+def _scaled(v: Any, f: float) -> Any:
+    return [_scaled(x, f) for x in v] if isinstance(v, list) else float(v) * f
+
+
+def draw_hidden(hidden: str, rng: np.random.Generator, base: Mapping[str, Any]) -> dict[str, Any]:
+    """Random true parameters of ``hidden`` around :data:`HIDDEN` (stiffening relative to the
+    drawn baseline stiffness ``base["linear_elasticity"]``)."""
+    u = rng.uniform
+    if hidden == "hyperelastic_stiffening":
+        k_e, k_b = base["linear_elasticity"]["k_e"][0], base["linear_elasticity"]["k_b"][0]
+        a1, a4 = k_e * u(1.2, 1.8), k_b * u(2.0, 4.0)
+        return {"alpha": [[a1, a1 - k_e, u(6.0, 14.0), a4, a4 - k_b, u(2.0, 4.0)]]}
+    if hidden == "radial_asymmetry":
+        return {"gain": [u(0.6, 1.5)]}
+    if hidden == "viscoelastic_creep":
+        a1 = u(0.25, 0.8)
+        kb = u(0.6, 1.5) * 1e-4
+        return {"a1": [[a1] * 3], "a2": [[1.0] * 3], "K": [[u(3.0, 7.0), kb, kb]]}
+    if hidden == "tip_payload":
+        return {"mass": u(0.015, 0.04)}
+    if hidden == "actuator_lag":
+        return {"time_constant": float(math.exp(u(math.log(0.05), math.log(0.25))))}
+    if hidden == "sensor_bias":
+        s = rng.choice([-1.0, 1.0], 3)
+        return {
+            "offset": {
+                "link1_elongation": float(s[0] * u(0.002, 0.004)),
+                "link1_curvature_x": float(s[1] * u(0.4, 1.0)),
+                "link1_curvature_y": float(s[2] * u(0.4, 1.0)),
+            }
+        }
+    if hidden == "sensor_misalignment":
+        return {"angle": [float(rng.choice([-1.0, 1.0]) * u(0.15, 0.35))]}
+    if hidden == "coulomb_friction":
+        return {
+            "mu": _scaled(HIDDEN[hidden]["mu"], u(0.7, 1.4)),
+            "slip": _scaled(HIDDEN[hidden]["slip"], u(0.7, 1.4)),
+        }
+    raise ValueError(f"hidden: got {hidden!r}, expected one of {sorted(HIDDEN)} or 'none'")
+
+
+def draw_truth(hidden: str, seed: int) -> dict[str, dict[str, Any]]:
+    """True effects of a generic case: the baseline of :data:`BASELINE_PARAMS` with every parameter
+    scaled by a random factor within +-:data:`DRAW_SPREAD`, plus ``hidden`` drawn by
+    :func:`draw_hidden` ("none": baseline only). Deterministic given ``seed``."""
+    if hidden != "none" and hidden not in HIDDEN:
+        raise ValueError(f"hidden: got {hidden!r}, expected one of {sorted(HIDDEN)} or 'none'")
+    rng = np.random.default_rng([int(seed), 7, sorted(WHAT).index(hidden)])
+    eff: dict[str, dict[str, Any]] = {}
+    for name, params in BASELINE_PARAMS.items():
+        eff[name] = {
+            p: _scaled(v, math.exp(rng.uniform(-DRAW_SPREAD, DRAW_SPREAD))) for p, v in params.items()
+        }
+    if hidden != "none":
+        eff[hidden] = draw_hidden(hidden, rng, eff)
+    return eff
+
+
+# ----------------------------------------------------------------------------------------------
 # simulation and writing
 # ----------------------------------------------------------------------------------------------
 
@@ -425,19 +679,72 @@ def programme(kind: str, duration: float = 30.0, design: str = "standard") -> tu
 def simulate_truth(
     hidden: str, kind: str, duration: float = 30.0, rate: float = 100.0, f_s: float = 100.0, seed: int = 0
 ) -> dict[str, Any]:
-    """Simulate the true model on a programme and add measurement noise.
+    """Simulate the true model of a designed bag (``programme``) and add measurement noise.
 
     Returns arrays: t (T,) at ``rate``; U_true, U_meas (T, 3) [Pa]; q_true, qd_true (T, nq);
     q_meas (T, nq) (measurement effects + noise); t_tip (Tt,), tip_meas (Tt, 3) [m]; plus the
     description and the effects mapping.
     """
+    t_fine, U_fine = programme(kind, duration, DESIGN.get(hidden, "standard"))
+    rng = np.random.default_rng(seed + (0 if kind == "train" else 1000) + 17 * sorted(WHAT).index(hidden))
+    return _simulate(sim_description(hidden), true_effects(hidden), t_fine, U_fine, rate, f_s, rng)
+
+
+def generic_description(hidden: str) -> RobotDescription:
+    """The thesis trunk of :func:`sim_description`, hanging down, nothing declared: the generic
+    programme uses one mounting for every effect."""
+    tag = hidden if hidden != "none" else "control"
+    return RobotDescription(
+        name=f"trunk1_{tag}_generic_SIMULATED",
+        gravity=(0.0, 0.0, 9.81),
+        links=(LinkDescription(length=0.0644, mass=0.0173, radius=0.02),),
+    )
+
+
+GENERIC_F_S = 1000.0
+"""Integrator rate [Hz] of the generic truth: the trapezoid's error then stays well below the
+measurement noise (issue 11: at 200 Hz it reaches 3 % of the curvature's spread with a payload)."""
+
+
+def simulate_generic(
+    hidden: str,
+    kind: str,
+    seed: int,
+    duration: float | None = None,
+    rate: float = 100.0,
+    f_s: float = GENERIC_F_S,
+) -> dict[str, Any]:
+    """Simulate a generic case: the true model of :func:`draw_truth` (``hidden``, ``seed``) on the
+    generic programme of ``kind`` from ``seed``, with the noise of :data:`NOISE`.
+
+    Returns the arrays of :func:`simulate_truth` plus ``segments`` (the programme's segments).
+    """
+    prog = generic_programme(kind, seed, duration)
+    rng = np.random.default_rng([int(seed), 11, 0 if kind == "train" else 1, sorted(WHAT).index(hidden)])
+    data = _simulate(
+        generic_description(hidden), draw_truth(hidden, seed), prog.t, prog.pressures, rate, f_s, rng
+    )
+    data["segments"] = prog.segments
+    return data
+
+
+def _simulate(
+    desc: RobotDescription,
+    effects: dict[str, Any],
+    t_fine: np.ndarray,
+    U_fine: np.ndarray,
+    rate: float,
+    f_s: float,
+    rng: np.random.Generator,
+) -> dict[str, Any]:
+    """Simulate ``effects`` on ``desc`` driven by ``U_fine`` (T, 3) [Pa] on ``t_fine`` (1 kHz) from
+    the static pose of the first pressures, sample at ``rate`` and add the noise of :data:`NOISE`."""
     from soft_model.core.identify import static_q, tip_positions
     from soft_model.core.integrate import TimeSettings, simulate
     from soft_model.core.model import build_model, output
 
-    desc = sim_description(hidden)
-    model = build_model(desc, true_effects(hidden))
-    t_fine, U_fine = programme(kind, duration, DESIGN.get(hidden, "standard"))
+    model = build_model(desc, effects)
+    duration = len(t_fine) / 1000.0
     t = np.arange(int(round(duration * rate))) / rate
     U_true = np.stack([np.interp(t, t_fine, U_fine[:, b]) for b in range(3)], axis=1)
     q0 = static_q(model, U_true[0])
@@ -445,7 +752,6 @@ def simulate_truth(
     res = simulate(model, t_fine, U_fine, x0, t, TimeSettings(f_s=f_s))
     q_true = np.asarray(res.q)
     qd_true = np.asarray(res.qd)
-    rng = np.random.default_rng(seed + (0 if kind == "train" else 1000) + 17 * sorted(WHAT).index(hidden))
     y = np.asarray(output(model, q_true), float)
     sd = np.array([NOISE["elongation"], NOISE["curvature"], NOISE["curvature"]] * desc.n_links)
     q_meas = y + rng.normal(size=y.shape) * sd
@@ -463,12 +769,16 @@ def simulate_truth(
         "t_tip": t_tip,
         "tip_meas": tip,
         "description": desc,
-        "effects": true_effects(hidden),
+        "effects": effects,
     }
 
 
-def write_bag(path: Path, data: dict[str, Any], hidden: str, kind: str) -> None:
-    """Write the simulated experiment as a contract bag (mcap) at ``path`` (replaced if it exists)."""
+def write_bag(
+    path: Path, data: dict[str, Any], hidden: str, kind: str, programme_name: str = "designed"
+) -> None:
+    """Write the simulated experiment as a contract bag (mcap) at ``path`` (replaced if it exists).
+
+    ``programme_name`` ("designed", or "generic seed N") goes into the note and the YAML."""
     from soft_model.tools.bagio import ContractBagWriter
 
     if path.exists():
@@ -477,7 +787,7 @@ def write_bag(path: Path, data: dict[str, Any], hidden: str, kind: str) -> None:
     t0_ns = 1_700_000_000_000_000_000
     note = (
         f"SIMULATED data (soft-make-bags), not a recording. Hidden effect: {hidden} ({WHAT[hidden]}). "
-        f"Programme: {kind}. True model effects: {json.dumps(data['effects'])}"
+        f"Programme: {programme_name}, {kind}. True model effects: {json.dumps(data['effects'])}"
     )
     text = (
         "# "
@@ -488,6 +798,7 @@ def write_bag(path: Path, data: dict[str, Any], hidden: str, kind: str) -> None:
                 "robot": desc.to_dict(),
                 "simulated": True,
                 "hidden_effect": hidden,
+                "programme": programme_name,
                 "true_effects": data["effects"],
             },
             sort_keys=False,
@@ -526,6 +837,21 @@ def make_pair(
         data = simulate_truth(hidden, kind, duration, rate, seed=seed)
         p = out / f"{hidden}_{kind}"
         write_bag(p, data, hidden, kind)
+        paths.append(p)
+    return paths
+
+
+def make_generic_pair(
+    out: Path, hidden: str, seed: int, duration: float | None = None, rate: float = 100.0
+) -> list[Path]:
+    """Write ``<out>/<hidden>_train`` and ``<out>/<hidden>_val`` of the generic programme (train
+    :data:`GENERIC_DURATION` or ``duration``, val 2/3 of it), truth drawn from ``seed``."""
+    paths = []
+    for kind in ("train", "val"):
+        d = None if duration is None else (duration if kind == "train" else max(40.0, duration * 2 / 3))
+        data = simulate_generic(hidden, kind, seed, d, rate)
+        p = out / f"{hidden}_{kind}"
+        write_bag(p, data, hidden, kind, f"generic seed {seed}")
         paths.append(p)
     return paths
 
@@ -608,11 +934,23 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=None,
         help=f"hidden effect (repeatable), one of {sorted(HIDDEN)} or 'none'; default: all and none",
     )
-    ap.add_argument("--duration", type=float, default=30.0, help="seconds per bag (default 30)")
+    ap.add_argument(
+        "--programme",
+        choices=("designed", "generic"),
+        default="designed",
+        help="designed: the example bags, an experiment per effect (bags/README.md); generic: one "
+        "programme for every effect, segments, levels and true parameters drawn from --seed",
+    )
+    ap.add_argument(
+        "--duration",
+        type=float,
+        default=None,
+        help="seconds per bag (designed: 30; generic: train 60, val 40 = 2/3 of it)",
+    )
     ap.add_argument(
         "--rate", type=float, default=100.0, help="joint-state and pressure rate [Hz] (default 100)"
     )
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--seed", type=int, default=0, help="noise seed; generic: also programme and truth")
     args = ap.parse_args(argv)
     effects = args.effect or (["none"] + list(HIDDEN))
     for e in effects:
@@ -624,9 +962,25 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.programme == "generic":
+        if args.duration is not None and args.duration < 60.0:
+            print(
+                f"soft-make-bags: --duration {args.duration}: the generic programme needs >= 60 s",
+                file=sys.stderr,
+            )
+            return 2
+        for e in effects:
+            t0 = time.perf_counter()
+            paths = make_generic_pair(out, e, args.seed, args.duration, args.rate)
+            truth = json.dumps(draw_truth(e, args.seed).get(e, {}))
+            print(
+                f"{e} (seed {args.seed}, {truth}): {', '.join(str(p) for p in paths)} "
+                f"({time.perf_counter() - t0:.1f} s)"
+            )
+        return 0
     for e in effects:
         t0 = time.perf_counter()
-        paths = make_pair(out, e, args.duration, args.rate, args.seed)
+        paths = make_pair(out, e, args.duration or 30.0, args.rate, args.seed)
         print(f"{e}: {', '.join(str(p) for p in paths)} ({time.perf_counter() - t0:.1f} s)")
     all_effects = sorted(
         {
@@ -637,7 +991,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         & (set(HIDDEN) | {"none"}),
         key=lambda n: (n != "none", n),
     )
-    write_readme(out, all_effects, args.duration, args.rate)
+    write_readme(out, all_effects, args.duration or 30.0, args.rate)
     return 0
 
 
