@@ -41,8 +41,8 @@ THESIS = {"hookean_curvature_rms": 1.79, "hyperelastic_curvature_rms": 0.21, "no
 
 def load(quick: bool = False) -> tuple[list[Any], Any]:
     """(experiments [forced, oscillation], description). ``quick``: first 8 s of the forced run, 100 Hz."""
+    from soft_model.bags import read_experiment
     from soft_model.core.identify import Experiment
-    from soft_model.tools.bagio import read_experiment
 
     forced = read_experiment(DATA / "openloop_p123_first25s")
     osc = read_experiment(DATA / "oscill_b17")

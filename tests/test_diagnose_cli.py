@@ -108,7 +108,7 @@ def _one_line_fail(r: subprocess.CompletedProcess, word: str) -> None:
 
 
 def test_missing_topic(small: dict[str, Path]) -> None:
-    from soft_model.tools.bagio import ContractBagWriter
+    from soft_model.bags import ContractBagWriter
     from soft_model.tools.make_bags import sim_description
 
     bag = small["dir"] / "no_joints"

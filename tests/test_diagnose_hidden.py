@@ -33,11 +33,11 @@ HIDDEN = [
 
 @functools.cache
 def _rank(effect: str) -> tuple[list, dict]:
+    from soft_model.bags import read_experiment
     from soft_model.core.diagnose import RankSettings, rank_candidates
     from soft_model.core.effects import BASELINE, REGISTRY
     from soft_model.core.identify import Experiment, coarse_model
     from soft_model.core.model import build_model
-    from soft_model.tools.bagio import read_experiment
 
     exps = []
     for kind in ("train", "val"):

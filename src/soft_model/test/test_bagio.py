@@ -1,4 +1,4 @@
-"""soft_model.tools.bagio: write-then-read round trips in tmp dirs, damaged bags, the lab bags."""
+"""soft_model.bags: write-then-read round trips in tmp dirs, damaged bags, bad input, the lab bags."""
 
 from __future__ import annotations
 
@@ -13,10 +13,10 @@ import pytest
 import yaml
 from rosbags.highlevel import AnyReader
 
+from soft_model import bags
 from soft_model import conversions as cv
+from soft_model.bags import BagError, ContractBagWriter, read_experiment
 from soft_model.core.description import RobotDescription, six_link_description, trunk_description
-from soft_model.tools import bagio
-from soft_model.tools.bagio import BagError, ContractBagWriter, read_experiment
 
 T0 = 1_700_000_000_000_000_000  # ns since epoch of the first message in the synthetic bags
 
@@ -119,7 +119,7 @@ def test_written_bag_is_a_standard_rosbag2(synthetic: tuple[Path, dict[str, np.n
     latched = qos["/robot_description"]
     assert latched and latched[0]["durability"] == "transient_local" and latched[0]["depth"] == 1
     assert not qos["/joint_states"]
-    with AnyReader([path], default_typestore=bagio.typestore()) as reader:
+    with AnyReader([path], default_typestore=bags.typestore()) as reader:
         conns = [c for c in reader.connections if c.topic == "/robot_description"]
         (_, _, raw), *_ = list(reader.messages(connections=conns))
         text = reader.deserialize(raw, conns[0].msgtype).data
@@ -172,11 +172,25 @@ def test_description_argument_and_missing_description(tmp_path: Path) -> None:
         read_experiment(path, {"robot": {"name": "x"}})
 
 
-def test_bag_description_replaced_by_argument(synthetic: tuple[Path, dict[str, np.ndarray]]) -> None:
+def test_model_for_another_robot_is_one_line(synthetic: tuple[Path, dict[str, np.ndarray]]) -> None:
     path, _ = synthetic
-    six = six_link_description()  # 18 bellows: the bag lacks most of them
-    with pytest.raises(BagError, match=r"/bellow4/pressure"):
+    six = six_link_description()  # the bag's /robot_description is the one-link trunk
+    pattern = r"robot 'arm6' \(6 links, 18 bellows\).*robot 'trunk1' \(1 link"
+    with pytest.raises(BagError, match=pattern) as exc:
         read_experiment(path, six)
+    _assert_one_line(exc)
+
+
+def test_missing_bellow_topic_for_a_bag_without_description(tmp_path: Path) -> None:
+    path = tmp_path / "nodesc3"
+    names = trunk_description().joint_names()
+    with ContractBagWriter(path) as bag:
+        for i in range(3):
+            bag.write_pressures(_ns(i * 0.01), [1e4, 2e4, 3e4])
+            bag.write_joint_state(_ns(i * 0.01), names, [0.0] * 3)
+    with pytest.raises(BagError, match=r"/bellow4/pressure") as exc:
+        read_experiment(path, six_link_description())  # 18 bellows: the bag has 3
+    _assert_one_line(exc)
 
 
 def test_unstamped_messages_use_receive_time(tmp_path: Path) -> None:
@@ -216,7 +230,7 @@ def test_bellows_on_different_times_are_interpolated(tmp_path: Path) -> None:
         for i in range(11):
             t = 0.1 * i
             for k in (1, 2, 3):
-                msg = bagio.new_message("sensor_msgs/msg/FluidPressure")
+                msg = bags.new_message("sensor_msgs/msg/FluidPressure")
                 tk = t + (0.05 if k == 3 else 0.0)
                 cv.fill_fluid_pressure(msg, 1000.0 * tk * k, t_ns=_ns(tk), frame_id=cv.bellow_frame(k))
                 bag.write(cv.bellow_topic(k), msg, _ns(tk))
@@ -245,7 +259,7 @@ def test_invalid_commands_are_nan_rows(tmp_path: Path) -> None:
 
 def test_write_raw_round_trip(tmp_path: Path) -> None:
     path = tmp_path / "raw"
-    store = bagio.typestore()
+    store = bags.typestore()
     names = trunk_description().joint_names()
     with ContractBagWriter(path) as bag:
         bag.write_description(trunk_description(), _ns(0.0))
@@ -262,12 +276,12 @@ def test_write_raw_round_trip(tmp_path: Path) -> None:
 
 
 def test_new_message_defaults() -> None:
-    imu = bagio.new_message("sensor_msgs/msg/Imu")
+    imu = bags.new_message("sensor_msgs/msg/Imu")
     assert imu.orientation_covariance.shape == (9,) and imu.orientation_covariance.dtype == np.float64
-    js = bagio.new_message("sensor_msgs/msg/JointState")
+    js = bags.new_message("sensor_msgs/msg/JointState")
     assert list(js.name) == [] and js.position.shape == (0,)
     with pytest.raises(ValueError):
-        bagio.new_message("nope/msg/Nope")
+        bags.new_message("nope/msg/Nope")
 
 
 # --- errors -----------------------------------------------------------------------------------------
@@ -319,7 +333,7 @@ def test_missing_required_topics(tmp_path: Path) -> None:
 def test_wrong_topic_type(tmp_path: Path) -> None:
     path = tmp_path / "wrongtype"
     with ContractBagWriter(path) as bag:
-        msg = bagio.new_message("std_msgs/msg/String")
+        msg = bags.new_message("std_msgs/msg/String")
         bag.write("/joint_states", msg, _ns(0.0))
     with pytest.raises(BagError, match="expected sensor_msgs/msg/JointState") as exc:
         read_experiment(path)
@@ -364,13 +378,14 @@ def test_truncated_mcap_is_read_up_to_the_cut(big_bag: Path, tmp_path: Path) -> 
 
 
 def test_mcap_without_summary_and_metadata(big_bag: Path, tmp_path: Path) -> None:
+    """Cut at the summary (the data-end record is kept): every message is there, nothing is cut."""
     full = read_experiment(big_bag)
     data = next(big_bag.glob("*.mcap")).read_bytes()
     (summary_start,) = struct.unpack_from("<Q", data, len(data) - 37 + 9)
     assert summary_start > 0
     nosum = _copy_bag(big_bag, tmp_path / "nosummary", cut=summary_start, metadata=False)
     d = read_experiment(nosum)
-    assert d.truncated
+    assert not d.truncated and any("metadata.yaml" in n for n in d.notes)
     np.testing.assert_array_equal(d.q, full.q)
     np.testing.assert_array_equal(d.pressures, full.pressures)
     # a bare mcap file reads as well
@@ -391,6 +406,106 @@ def test_cut_inside_the_header_is_an_error(big_bag: Path, tmp_path: Path) -> Non
     with pytest.raises(BagError) as exc:
         read_experiment(cut)
     _assert_one_line(exc)
+
+
+# --- bad input: one line each, nothing lost (table in docs/ros_graph.md) ---------------------------
+def _log_times(path: Path) -> list[int]:
+    """Receive times of every message of an intact bag, read by rosbags (an independent reader)."""
+    with AnyReader([path], default_typestore=bags.typestore()) as reader:
+        return [t for _c, t, _d in reader.messages()]
+
+
+def test_cut_bag_says_where_and_how_much(
+    big_bag: Path, tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    times = np.array(sorted(_log_times(big_bag)))
+    size = next(big_bag.glob("*.mcap")).stat().st_size
+    cut = _copy_bag(big_bag, tmp_path / "cut_half", cut=int(size * 0.5))  # metadata.yaml kept
+    with caplog.at_level("WARNING", logger="soft_model.bags"):
+        got = bags.read_messages(cut)
+    assert got.cut is not None
+    n = len(got.messages)
+    last = max(m.log_time_ns for m in got.messages)
+    assert n == int(np.sum(times <= last))  # a prefix of the bag: nothing lost before the cut
+    share = 100.0 * n / times.size
+    span = (times[-1] - times[0]) * 1e-9
+    expect = f"bag cut at {(last - times[0]) * 1e-9:.1f} s of {span:.1f} s: {share:.0f} %"
+    assert got.cut.describe().startswith(expect), got.cut.describe()
+    assert 30 < share < 70
+    lines = [r.getMessage() for r in caplog.records]
+    assert len(lines) == 1 and expect in lines[0] and "\n" not in lines[0]
+    # without metadata.yaml (recorder killed) the total is unknown, and the line says so
+    killed = _copy_bag(big_bag, tmp_path / "cut_killed", cut=int(size * 0.5), metadata=False)
+    text = bags.read_messages(killed, quiet=True).cut.describe()  # type: ignore[union-attr]
+    assert f"{n} messages read (recording not closed" in text
+
+
+def _bag_with_nan_pressures(path: Path, bad: list[int], n: int = 50) -> None:
+    names = trunk_description().joint_names()
+    with ContractBagWriter(path) as bag:
+        bag.write_description(trunk_description(), _ns(0.0))
+        for i in range(n):
+            p = [1e4 + i, math.nan if i in bad else 2e4 + i, 3e4 + i]
+            bag.write_pressures(_ns(i * 0.01), p)
+            bag.write_joint_state(_ns(i * 0.01), names, [0.0, 1.0 * i, math.nan if i == 7 else 0.0])
+
+
+def test_non_finite_samples_are_dropped_with_one_warning(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    path = tmp_path / "nan"
+    _bag_with_nan_pressures(path, bad=[10, 11, 30])
+    with caplog.at_level("WARNING", logger="soft_model.bags"):
+        d = read_experiment(path)
+    msgs = [r.getMessage() for r in caplog.records]
+    line = next(m for m in msgs if "/bellow2/pressure" in m)
+    assert "3 non-finite samples dropped of 50 (first at 0.100, 0.110, 0.300 s)" in line
+    assert any("/joint_states: 1 non-finite samples dropped of 50 (first at 0.070 s)" in m for m in msgs)
+    # bellow 1's time base is kept whole; bellow 2 is interpolated over its 3 gaps (linear data: exact)
+    assert d.t_p.shape == (50,) and np.isfinite(d.pressures).all()
+    np.testing.assert_allclose(d.pressures[:, 1], 2e4 + np.arange(50))
+    assert d.q.shape == (49, 3) and 7.0 not in d.q[:, 1]
+
+
+def test_too_many_non_finite_samples_refuse_and_say_how_much(tmp_path: Path) -> None:
+    path = tmp_path / "mostly_nan"
+    _bag_with_nan_pressures(path, bad=list(range(40)))
+    pattern = r"/bellow2/pressure: 40 of 50 samples non-finite .* only 10 \(20 %\) left"
+    with pytest.raises(BagError, match=pattern) as exc:
+        read_experiment(path)
+    _assert_one_line(exc)
+
+
+def test_unknown_joint_name_is_named_and_the_rest_kept(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    path = tmp_path / "unknown_joint"
+    names = trunk_description().joint_names()
+    with ContractBagWriter(path) as bag:
+        bag.write_description(trunk_description(), _ns(0.0))
+        for i in range(5):
+            bag.write_pressures(_ns(i * 0.01), [1e4] * 3)
+            bag.write_joint_state(_ns(i * 0.01), [names[1], "link1_twist"], [0.1 * i, 9.0])
+    with caplog.at_level("WARNING", logger="soft_model.bags"):
+        d = read_experiment(path)
+    assert any("['link1_twist']" in r.getMessage() for r in caplog.records)
+    np.testing.assert_allclose(d.q[:, 1], 0.1 * np.arange(5))
+    assert d.measured_joints == (names[1],)
+
+
+def test_kpa_pressures_detected_by_range(tmp_path: Path) -> None:
+    path = tmp_path / "kpa"
+    names = trunk_description().joint_names()
+    with ContractBagWriter(path) as bag:
+        bag.write_description(trunk_description(), _ns(0.0))
+        for i in range(5):
+            bag.write_pressures(_ns(i * 0.01), [20.0 + i, 40.0, 0.0])  # kPa, not Pa
+            bag.write_joint_state(_ns(i * 0.01), names, [0.0] * 3)
+    with pytest.raises(BagError, match=r"peaks at 40, which looks like kPa") as exc:
+        read_experiment(path)
+    _assert_one_line(exc)
+    d = read_experiment(path, pressure_unit="kPa")
+    np.testing.assert_allclose(d.pressures[:, 0], 1e3 * (20.0 + np.arange(5)))
 
 
 # --- the lab bags (read in place, never copied) -----------------------------------------------------

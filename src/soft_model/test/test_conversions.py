@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from soft_model import conversions as cv
+from soft_model.bags import deserialize, new_message
 from soft_model.core.description import six_link_description, trunk_description
-from soft_model.tools.bagio import deserialize, new_message
 
 MakeMsg = Callable[[str], Any]
 

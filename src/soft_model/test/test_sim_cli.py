@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from soft_model.bags import ContractBagWriter, read_experiment
 from soft_model.core.description import trunk_description
 from soft_model.core.integrate import TimeSettings, simulate
 from soft_model.core.statics import equilibrium
-from soft_model.tools.bagio import ContractBagWriter, read_experiment
 from soft_model.tools.modelfile import load_model_file, make_model_file, save_model_file
 from soft_model.tools.sim_cli import main
 

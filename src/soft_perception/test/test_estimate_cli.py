@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from soft_model.tools.bagio import read_experiment
+from soft_model.bags import read_experiment
 from soft_perception.tools.estimate_cli import main
 from soft_perception.tools.make_camera_bag import make_camera_bag
 

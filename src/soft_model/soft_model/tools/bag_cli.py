@@ -33,7 +33,6 @@ import json
 import os
 import re
 import shutil
-import struct
 import sys
 import time
 from collections import deque
@@ -42,8 +41,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
-DEFAULT_CHUNK_SIZE = 256 * 1024
+from soft_model.bags import BagError, IncrementalWriter, recover_mcap
+from soft_model.bags.reader import read_messages
+from soft_model.bags.writer import DEFAULT_CHUNK_SIZE
+
 DEFAULT_FLUSH_INTERVAL = 0.5
 
 
@@ -54,39 +55,6 @@ class BagCliError(RuntimeError):
 # ----------------------------------------------------------------------------------------------
 # helpers shared by the subcommands
 # ----------------------------------------------------------------------------------------------
-
-
-def _typestore() -> Any:
-    """The rosbags Jazzy typestore (type definitions and RIHS01 hashes of the standard messages)."""
-    from rosbags.typesys import Stores, get_typestore
-
-    return get_typestore(Stores.ROS2_JAZZY)
-
-
-def _msgdef_and_hash(typestore: Any, msgtype: str) -> tuple[str, str]:
-    """(concatenated .msg definition, RIHS01 hash) of ``msgtype``; registers it from the installed
-    ``share/<pkg>/msg/<Name>.msg`` when the typestore does not know it.
-
-    Raises:
-        BagCliError: the type is unknown and its definition cannot be found.
-    """
-    if msgtype not in typestore.fielddefs:
-        pkg, _, name = msgtype.split("/")
-        text = None
-        try:
-            from ament_index_python.packages import get_package_share_directory
-
-            path = Path(get_package_share_directory(pkg)) / "msg" / f"{name}.msg"
-            text = path.read_text()
-        except Exception:  # noqa: BLE001 - any failure means: definition not available
-            text = None
-        if text is None:
-            raise BagCliError(f"message type {msgtype}: definition not found (not a standard Jazzy type)")
-        from rosbags.typesys import get_types_from_msg
-
-        typestore.register(get_types_from_msg(text, msgtype))
-    msgdef, _ = typestore.generate_msgdef(msgtype, ros_version=2)
-    return msgdef, typestore.hash_rihs01(msgtype)
 
 
 def _msg_class(msgtype: str) -> Any:
@@ -101,7 +69,8 @@ def _msg_class(msgtype: str) -> Any:
 
 
 def _open_reader(path: Path) -> Any:
-    """An opened rosbags Reader, or a one-line BagCliError that says how to repair a killed recording."""
+    """An opened rosbags Reader, or a one-line BagCliError saying where a damaged bag was cut and how
+    to repair a killed recording."""
     from rosbags.rosbag2 import Reader
 
     if not path.exists():
@@ -110,10 +79,15 @@ def _open_reader(path: Path) -> Any:
         reader = Reader(path)
         reader.open()
     except Exception as exc:  # noqa: BLE001 - rosbags raises several types; one line for the user
-        hint = ""
-        if path.is_dir() and (not (path / "metadata.yaml").exists() or "magic" in str(exc).lower()):
-            hint = f" (recording not closed? run: soft-bag reindex {path})"
-        raise BagCliError(f"{path}: cannot read bag: {exc}{hint}") from None
+        try:
+            got = read_messages(path, quiet=True)
+        except BagError as err:
+            raise BagCliError(f"{path}: cannot read bag: {err}") from None
+        if got.cut is None and not path.is_dir():
+            raise BagCliError(f"{path}: cannot read bag: {exc}") from None
+        what = got.cut.describe() if got.cut is not None else "no metadata.yaml"
+        hint = f" (recording not closed? run: soft-bag reindex {path})" if path.is_dir() else ""
+        raise BagCliError(f"{path}: {what}{hint}") from None
     return reader
 
 
@@ -154,66 +128,6 @@ def _all_offer(qos_list: Sequence[Any], attr: str, name: str) -> bool:
 # ----------------------------------------------------------------------------------------------
 
 
-class IncrementalWriter:
-    """A rosbags ``Writer`` (mcap) whose pending chunk is closed and flushed often.
-
-    rosbags closes an mcap chunk only at 1 MiB and writes the file through a buffered handle;
-    after SIGKILL such a bag loses up to a MiB plus the buffer. This wrapper closes the pending
-    chunk (``McapWriter.close_chunk``) when it holds more than ``chunk_size`` bytes or when
-    :meth:`flush` is called, then flushes the file object (and ``os.fsync`` if ``fsync``).
-
-    Args:
-        path: bag directory to create (must not exist).
-        chunk_size: close a chunk above this many bytes [B].
-        fsync: also fsync after each flush (survives power loss, slower).
-    """
-
-    def __init__(self, path: Path, chunk_size: int = DEFAULT_CHUNK_SIZE, fsync: bool = False) -> None:
-        from rosbags.rosbag2 import StoragePlugin, Writer
-
-        self.path = Path(path)
-        self.chunk_size = int(chunk_size)
-        self.fsync = fsync
-        self.writer = Writer(self.path, version=Writer.VERSION_LATEST, storage_plugin=StoragePlugin.MCAP)
-        self.writer.open()
-        storage = self.writer.storage
-        if not (hasattr(storage, "close_chunk") and hasattr(storage, "chunk") and hasattr(storage, "bio")):
-            raise BagCliError(
-                "this rosbags version's mcap writer has no close_chunk(): cannot flush incrementally"
-            )
-        self._storage = storage
-        self.typestore = _typestore()
-        self.count = 0
-        self.bytes = 0
-
-    def add_topic(self, topic: str, msgtype: str, offered: Sequence[Any]) -> Any:
-        """Add a connection (topic, type, offered QoS profiles as rosbags ``Qos``); returns it."""
-        msgdef, digest = _msgdef_and_hash(self.typestore, msgtype)
-        return self.writer.add_connection(
-            topic, msgtype, msgdef=msgdef, rihs01=digest, offered_qos_profiles=list(offered)
-        )
-
-    def write(self, connection: Any, timestamp_ns: int, data: bytes) -> None:
-        """Store one serialized message with its receive time [ns since epoch]."""
-        self.writer.write(connection, timestamp_ns, data)
-        self.count += 1
-        self.bytes += len(data)
-        if self._storage.chunk.bio.tell() > self.chunk_size:
-            self.flush()
-
-    def flush(self) -> None:
-        """Close the pending chunk (if it holds anything) and push it to the file."""
-        if self._storage.chunk.bio.tell():
-            self._storage.close_chunk()
-        self._storage.bio.flush()
-        if self.fsync:
-            os.fsync(self._storage.bio.fileno())
-
-    def close(self) -> None:
-        """Write the mcap summary and footer and ``metadata.yaml``."""
-        self.writer.close()
-
-
 def _record(args: argparse.Namespace) -> int:
     """Run the recorder until SIGINT/SIGTERM (or ``--duration``); returns the exit status."""
     import rclpy
@@ -251,7 +165,7 @@ def _record(args: argparse.Namespace) -> int:
         try:
             cls = _msg_class(msgtype)
             conn = bag.add_topic(topic, msgtype, offered)
-        except BagCliError as exc:
+        except (BagCliError, BagError) as exc:
             log.warning(f"not recording {topic}: {exc}")
             subs[topic] = None
             return
@@ -644,162 +558,42 @@ def format_info(info: BagInfo) -> str:
 # ----------------------------------------------------------------------------------------------
 
 
-@dataclass
-class _Recovered:
-    """What a scan of a (possibly truncated) mcap file found."""
-
-    schemas: dict[int, tuple[str, str, str]] = field(default_factory=dict)  # id -> (name, encoding, data)
-    channels: dict[int, tuple[int, str, str, dict[str, str]]] = field(
-        default_factory=dict
-    )  # id -> (schema, topic, enc, meta)
-    messages: list[tuple[int, int, bytes]] = field(default_factory=list)  # (log_time, channel, data)
-    complete: bool = False  # footer reached
-    dropped_bytes: int = 0  # incomplete tail
-
-
-def _u16(b: bytes, o: int) -> tuple[int, int]:
-    return struct.unpack_from("<H", b, o)[0], o + 2
-
-
-def _u32(b: bytes, o: int) -> tuple[int, int]:
-    return struct.unpack_from("<I", b, o)[0], o + 4
-
-
-def _u64(b: bytes, o: int) -> tuple[int, int]:
-    return struct.unpack_from("<Q", b, o)[0], o + 8
-
-
-def _str(b: bytes, o: int) -> tuple[str, int]:
-    n, o = _u32(b, o)
-    return b[o : o + n].decode(), o + n
-
-
-def _records(buf: bytes, start: int, end: int) -> Iterator[tuple[int, bytes, int]]:
-    """(opcode, content, end offset) of every complete record in ``buf[start:end]``; stops at a cut one."""
-    o = start
-    while o + 9 <= end:
-        op = buf[o]
-        (n,) = struct.unpack_from("<Q", buf, o + 1)
-        if o + 9 + n > end:
-            return
-        yield op, buf[o + 9 : o + 9 + n], o + 9 + n
-        o += 9 + n
-
-
-def _scan_mcap(path: Path) -> _Recovered:
-    """Collect schemas, channels and messages of every complete record/chunk of an mcap file."""
-    buf = path.read_bytes()
-    if not buf.startswith(MCAP_MAGIC):
-        raise BagCliError(f"{path}: not an mcap file")
-    rec = _Recovered()
-    last_good = len(MCAP_MAGIC)
-
-    def handle(op: int, c: bytes) -> None:
-        if op == 0x03:
-            sid, o = _u16(c, 0)
-            name, o = _str(c, o)
-            enc, o = _str(c, o)
-            n, o = _u32(c, o)
-            rec.schemas[sid] = (name, enc, c[o : o + n].decode())
-        elif op == 0x04:
-            cid, o = _u16(c, 0)
-            sid, o = _u16(c, o)
-            topic, o = _str(c, o)
-            enc, o = _str(c, o)
-            n, o = _u32(c, o)
-            meta, end = {}, o + n
-            while o < end:
-                k, o = _str(c, o)
-                v, o = _str(c, o)
-                meta[k] = v
-            rec.channels[cid] = (sid, topic, enc, meta)
-        elif op == 0x05:
-            cid, o = _u16(c, 0)
-            _seq, o = _u32(c, o)
-            log_time, o = _u64(c, o)
-            _pub, o = _u64(c, o)
-            rec.messages.append((log_time, cid, c[o:]))
-
-    for op, content, end in _records(buf, len(MCAP_MAGIC), len(buf)):
-        if op in (0x0F, 0x02):  # data end / footer: the file was closed
-            rec.complete = True
-            last_good = end
-            break
-        if op == 0x06:  # chunk
-            o = 8 + 8
-            usize, o = _u64(content, o)
-            _crc, o = _u32(content, o)
-            comp, o = _str(content, o)
-            csize, o = _u64(content, o)
-            data = content[o : o + csize]
-            if comp == "zstd":
-                if sys.version_info >= (3, 14):
-                    from compression import zstd
-                else:
-                    from backports import zstd
-                data = zstd.decompress(data)
-            elif comp:
-                raise BagCliError(f"{path}: chunk compression {comp!r} not supported by reindex")
-            if len(data) != usize:
-                break
-            for op2, c2, _e in _records(data, 0, len(data)):
-                handle(op2, c2)
-        else:
-            handle(op, content)
-        last_good = end
-    rec.dropped_bytes = 0 if rec.complete else len(buf) - last_good
-    return rec
-
-
 def reindex(bag: Path | str) -> tuple[int, int]:
     """Rewrite a bag directory as a closed bag (mcap with summary + ``metadata.yaml``).
 
-    Works on a recording that was killed (no footer, no metadata.yaml): every complete chunk is
-    kept, the incomplete tail is dropped. The messages are copied byte for byte with their
-    timestamps; topics, types, definitions and offered QoS are taken from the mcap's channels.
+    Works on a recording that was killed (no footer, no metadata.yaml): the file is read by the one
+    recovery of :mod:`soft_model.bags.recovery` (the ``mcap`` library's stream reader), so every
+    complete chunk is kept and the incomplete tail is dropped. The messages are copied byte for byte
+    with their timestamps; topics, types, definitions and offered QoS come from the mcap's channels.
 
     Returns:
         (messages kept, bytes of the incomplete tail dropped).
     """
-    from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.rosbag2.metadata import parse_qos
 
     bag = Path(bag)
     mcaps = sorted(bag.glob("*.mcap")) if bag.is_dir() else []
     if len(mcaps) != 1:
         raise BagCliError(f"{bag}: expected one .mcap file in the bag directory, found {len(mcaps)}")
-    rec = _scan_mcap(mcaps[0])
+    rec = recover_mcap(mcaps[0])
     tmp_parent = bag.parent / f".{bag.name}.reindex-{os.getpid()}"
     if tmp_parent.exists():
         shutil.rmtree(tmp_parent)
     tmp_parent.mkdir()
     tmp = tmp_parent / bag.name
-    typestore = _typestore()
     try:
-        writer = Writer(tmp, version=Writer.VERSION_LATEST, storage_plugin=StoragePlugin.MCAP)
-        writer.open()
-        conns: dict[int, Any] = {}
-        for cid, (sid, topic, enc, meta) in sorted(rec.channels.items()):
-            name, _enc, msgdef = rec.schemas.get(sid, ("", "", ""))
-            try:
-                _def, digest = _msgdef_and_hash(typestore, name)
-            except BagCliError:
-                digest = ""
-            if not digest:
-                raise BagCliError(f"{bag}: cannot hash unknown type {name} of {topic}")
-            conns[cid] = writer.add_connection(
-                topic,
-                name,
-                msgdef=msgdef or _def,
-                rihs01=digest,
-                serialization_format=enc or "cdr",
-                offered_qos_profiles=parse_qos(meta.get("offered_qos_profiles", "")),
+        writer = IncrementalWriter(tmp, chunk_size=1 << 20)
+        conns: dict[str, Any] = {}
+        for ch in rec.channels.values():
+            if ch.topic in conns:
+                continue
+            if not ch.msgtype:
+                raise BagCliError(f"{bag}: the schema of {ch.topic} was lost: cannot rewrite it")
+            conns[ch.topic] = writer.add_topic(
+                ch.topic, ch.msgtype, parse_qos(ch.metadata.get("offered_qos_profiles", "")), msgdef=ch.msgdef
             )
-        kept = 0
-        for ts, cid, data in sorted(rec.messages, key=lambda m: m[0]):
-            if cid in conns:
-                writer.write(conns[cid], ts, data)
-                kept += 1
+        for m in sorted(rec.messages, key=lambda m: m.log_time_ns):
+            writer.write(conns[m.topic], m.log_time_ns, m.data)
         writer.close()
         new_mcap = tmp / f"{tmp.name}.mcap"
         os.replace(new_mcap, mcaps[0].with_name(new_mcap.name))
@@ -808,7 +602,7 @@ def reindex(bag: Path | str) -> tuple[int, int]:
         os.replace(tmp / "metadata.yaml", bag / "metadata.yaml")
     finally:
         shutil.rmtree(tmp_parent, ignore_errors=True)
-    return kept, rec.dropped_bytes
+    return len(rec.messages), rec.dropped_bytes
 
 
 # ----------------------------------------------------------------------------------------------
@@ -905,7 +699,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             kept, dropped = reindex(args.bag)
             print(f"soft-bag: {args.bag}: {kept} messages kept, {dropped} bytes of incomplete tail dropped")
             return 0
-    except BagCliError as exc:
+    except (BagCliError, BagError) as exc:
         print(f"soft-bag: {exc}", file=sys.stderr)
         return 2
     return 2

@@ -238,7 +238,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
 
-    from soft_model.tools.bagio import BagError
+    from soft_model.bags import BagError
     from soft_model.tools.identify_cli import _Bar
     from soft_model.tools.modelfile import load_description
 

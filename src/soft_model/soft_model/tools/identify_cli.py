@@ -34,8 +34,8 @@ def load_experiments(paths: Sequence[str], description: Any = None) -> tuple[lis
 
     Raises ValueError (one line) for unreadable bags or missing topics.
     """
+    from soft_model.bags import read_experiment
     from soft_model.core.identify import Experiment
-    from soft_model.tools.bagio import read_experiment
 
     exps = []
     desc = description
@@ -134,8 +134,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
 
+    from soft_model.bags import BagError
     from soft_model.core.identify import FitSettings, default_workers, fit
-    from soft_model.tools.bagio import BagError
     from soft_model.tools.modelfile import ModelFile, load_description, save_model_file
 
     t0 = time.perf_counter()

@@ -779,7 +779,7 @@ def write_bag(
     """Write the simulated experiment as a contract bag (mcap) at ``path`` (replaced if it exists).
 
     ``programme_name`` ("designed", or "generic seed N") goes into the note and the YAML."""
-    from soft_model.tools.bagio import ContractBagWriter
+    from soft_model.bags import ContractBagWriter
 
     if path.exists():
         shutil.rmtree(path)
@@ -808,7 +808,7 @@ def write_bag(
     bag = ContractBagWriter(path)
     inner = getattr(bag, "_writer", None)
     if inner is not None and hasattr(inner, "set_compression"):
-        # mcap chunk compression (zstd): standard mcap, read by ros2 bag, Foxglove and bagio
+        # mcap chunk compression (zstd): standard mcap, read by ros2 bag, Foxglove and soft_model.bags
         from rosbags.rosbag2 import CompressionFormat, CompressionMode
 
         inner.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)

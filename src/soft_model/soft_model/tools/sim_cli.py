@@ -80,7 +80,7 @@ def initial_configuration(model: SoftModel, q_meas: np.ndarray, u0: np.ndarray) 
 def run(argv: Sequence[str] | None = None) -> int:
     """Parse, simulate, write; returns the exit status (raises CliError / ValueError on bad input)."""
     args = _parser().parse_args(argv)
-    from .bagio import ContractBagWriter, read_experiment
+    from soft_model.bags import ContractBagWriter, read_experiment
 
     out = Path(args.out)
     if out.exists():

@@ -23,7 +23,7 @@ import numpy as np
 from rosbags.rosbag2 import Reader
 
 from soft_model import conversions as cv
-from soft_model.tools.bagio import BagError, ContractBagWriter, typestore
+from soft_model.bags import BagError, ContractBagWriter, typestore
 from soft_model.tools.modelfile import description_from_yaml, load_description
 
 from ..core.camera import ImageError

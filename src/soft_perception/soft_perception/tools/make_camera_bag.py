@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from soft_model import conversions as cv
+from soft_model.bags import BagError, ContractBagWriter
 from soft_model.core.description import RobotDescription, trunk_description
 from soft_model.core.dynamics import Body
-from soft_model.tools.bagio import BagError, ContractBagWriter
 
 from ..core.camera import (
     CAMERA_INFO_TYPE,
