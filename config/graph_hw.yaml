@@ -44,3 +44,6 @@ nodes:
     executable: model_monitor
     name: model_monitor
     params_file: model_monitor.yaml
+  - package: soft_model            # /tf (link tips) and /tf_static (soft_tip, bellows) from joint_states
+    executable: state_publisher
+    name: state_publisher

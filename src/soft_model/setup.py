@@ -42,6 +42,7 @@ setup(
         "console_scripts": [
             "plant = soft_model.ros.plant_node:main",
             "model_monitor = soft_model.ros.model_monitor_node:main",
+            "state_publisher = soft_model.ros.state_publisher_node:main",
             "soft-sim = soft_model.tools.sim_cli:main",
             "soft-identify = soft_model.tools.identify_cli:main",
             "soft-diagnose = soft_model.tools.diagnose_cli:main",

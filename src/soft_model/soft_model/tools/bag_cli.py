@@ -29,6 +29,7 @@ from __future__ import annotations
 import argparse
 import gc
 import importlib
+import importlib.util
 import json
 import os
 import re
@@ -128,6 +129,44 @@ def _all_offer(qos_list: Sequence[Any], attr: str, name: str) -> bool:
 # ----------------------------------------------------------------------------------------------
 
 
+class RecorderTf:
+    """The recorder's derived TF (:mod:`soft_model.bags.tf_derive`): writes what the deriver returns
+    on its own ``/tf`` / ``/tf_static`` connections, until a live ``/tf`` topic is discovered."""
+
+    def __init__(self, bag: IncrementalWriter, enabled: bool) -> None:
+        from soft_model.bags.tf_derive import TfDeriver
+
+        self.bag = bag
+        self.deriver = TfDeriver() if enabled else None
+        self.connections: dict[str, Any] = {}
+
+    def live_topic(self, topic: str) -> None:
+        """A topic was discovered on DDS: a live /tf or /tf_static ends the derivation."""
+        if self.deriver is None or topic not in ("/tf", "/tf_static") or not self.deriver.active:
+            return
+        if importlib.util.find_spec("tf2_msgs") is not None:  # else the live topic cannot be recorded
+            self.deriver.stop()
+            print(f"soft-bag: {topic} is published: recording it instead of deriving TF", file=sys.stderr)
+
+    def feed(self, topic: str, data: bytes, t_ns: int) -> None:
+        """Offer one recorded message to the deriver; store the TF messages it returns."""
+        if self.deriver is None:
+            return
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        from soft_model.bags.tf_derive import TF_TYPE
+
+        for m in self.deriver.feed(topic, data, t_ns):
+            if m.topic not in self.connections:
+                qos = QoSProfile(depth=1 if m.topic == "/tf_static" else 100)
+                qos.reliability = ReliabilityPolicy.RELIABLE
+                if m.topic == "/tf_static":
+                    qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+                offered = [_rosbags_qos_from_rclpy(qos)]
+                self.connections[m.topic] = self.bag.add_topic(m.topic, TF_TYPE, offered)
+            self.bag.write(self.connections[m.topic], m.t_ns, m.data)
+
+
 def _record(args: argparse.Namespace) -> int:
     """Run the recorder until SIGINT/SIGTERM (or ``--duration``); returns the exit status."""
     import rclpy
@@ -145,6 +184,7 @@ def _record(args: argparse.Namespace) -> int:
     node = rclpy.create_node(args.node_name)
     bag = IncrementalWriter(out, chunk_size=args.chunk_size, fsync=args.fsync)
     subs: dict[str, Any] = {}
+    tf = RecorderTf(bag, enabled=args.all)  # --all: /tf from /joint_states while no node publishes it
     wanted = set(args.topics or [])
     log = node.get_logger()
 
@@ -164,7 +204,7 @@ def _record(args: argparse.Namespace) -> int:
         )
         try:
             cls = _msg_class(msgtype)
-            conn = bag.add_topic(topic, msgtype, offered)
+            conn = tf.connections.get(topic) or bag.add_topic(topic, msgtype, offered)
         except (BagCliError, BagError) as exc:
             log.warning(f"not recording {topic}: {exc}")
             subs[topic] = None
@@ -173,6 +213,7 @@ def _record(args: argparse.Namespace) -> int:
         def callback(data: bytes, info: dict) -> None:
             stamp = info.get("received_timestamp") or time.time_ns()
             bag.write(conn, int(stamp), data)
+            tf.feed(topic, data, int(stamp))
 
         subs[topic] = node.create_subscription(cls, topic, callback, qos, raw=True)
         log.info(
@@ -194,6 +235,7 @@ def _record(args: argparse.Namespace) -> int:
                 continue  # only subscribers so far: wait for a publisher to know its QoS
             if len(types) > 1:
                 log.warning(f"{topic} has several types {types}: recording {types[0]}")
+            tf.live_topic(topic)
             subscribe(topic, types[0])
 
     from rclpy.executors import SingleThreadedExecutor

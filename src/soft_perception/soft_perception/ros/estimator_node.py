@@ -6,8 +6,10 @@ Subscribes (realsense2_camera 4.x names by default):
 ``/bellow<k>/pressure`` (FluidPressure, k = 1..n_bellows) and ``/robot_description`` (latched).
 
 Publishes ``/joint_states`` (q and qdot, contract names, stamped with the measurement time),
-``/tip/position`` (PointStamped in soft_base, at the camera rate, measured) and ``/diagnostics``
-(one status per sensor: present/missing, message counts, dropouts, image errors; and the estimator).
+``/tip/position`` (PointStamped in soft_base, at the camera rate, measured), ``/diagnostics``
+(one status per sensor: present/missing, message counts, dropouts, image errors; and the estimator)
+and, once the ArUco step has converged, the camera's optical frame (``camera_info``'s frame id) in
+``soft_base`` on ``/tf_static`` (again whenever the averaged pose moves by > 1 mm or 0.01 rad).
 
 All logic is in :mod:`soft_perception.core.pipeline`; this node converts messages and calls it.
 Time is data time: filter steps run at ``rate_hz`` at the newest IMU/pressure stamp, and at every
@@ -26,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from soft_model import conversions as cv
+from soft_model.core.frames import BASE_FRAME, transform_from_matrix
 from soft_model.ros.node_main import BAD_PARAMETERS, run_node
 from soft_model.ros.params import declare_and_read, describe, param
 
@@ -100,6 +103,8 @@ def _make_node() -> Any:
             self._last_status = ""
             self._last: Estimate | None = None
             self._pressure_subs: list[Any] = []
+            self._camera_frame = "camera_color_optical_frame"
+            self._camera_tf: np.ndarray | None = None
             self.pub_js = self.create_publisher(JointState, "/joint_states", 10)
             self.pub_tip = self.create_publisher(PointStamped, "/tip/position", 10)
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -117,6 +122,9 @@ def _make_node() -> Any:
             self.create_timer(1.0 / self.p.rate_hz, self._on_timer)
             self.create_timer(1.0 / self.p.diagnostics_rate_hz, self._on_diagnostics)
             self._description_from_yaml = description_from_yaml
+            from soft_model.ros.tf import TfPublisher
+
+            self.tf = TfPublisher(self)
             self.get_logger().info("estimator: waiting for /robot_description")
 
         # ------------------------------------------------------------ inputs
@@ -230,6 +238,7 @@ def _make_node() -> Any:
             self._wall["camera"] = time.monotonic()
             self._data_time(t)
             self._publish(est)
+            self._publish_camera_frame(stamp)
             if est.frame is not None and est.frame.tip_base is not None:
                 _, PointStamped_, *_ = self._msgs
                 self.pub_tip.publish(
@@ -239,6 +248,24 @@ def _make_node() -> Any:
                 )
 
         # ------------------------------------------------------------ outputs
+        def _publish_camera_frame(self, stamp: int) -> None:
+            """/tf_static soft_base -> camera optical frame once the ArUco average has converged."""
+            assert self.pipeline is not None
+            base = self.pipeline.base
+            T = base.T_base_cam
+            if T is None or base.n_frames < self.p.aruco_min_frames:
+                return
+            if self._camera_tf is not None:
+                dt = np.linalg.norm(T[:3, 3] - self._camera_tf[:3, 3])
+                cos = (np.trace(self._camera_tf[:3, :3].T @ T[:3, :3]) - 1.0) / 2.0
+                if dt <= 1e-3 and np.arccos(np.clip(cos, -1.0, 1.0)) <= 0.01:
+                    return
+            self._camera_tf = T
+            self.tf.publish_static([transform_from_matrix(BASE_FRAME, self._camera_frame, T)], stamp)
+            self.get_logger().info(
+                f"camera {self._camera_frame} at {np.round(T[:3, 3], 4).tolist()} m in soft_base (/tf_static)"
+            )
+
         def _on_timer(self) -> None:
             if self.pipeline is None or self._t_data is None:
                 return
