@@ -120,25 +120,72 @@ def test_prefixes_forwards_sigint_and_escalates_within_5s(tmp_path: Path) -> Non
     assert "sending SIGKILL" in err
 
 
-def test_node_death_stops_graph_nonzero_or_respawns(tmp_path: Path) -> None:
+def test_a_dead_node_leaves_the_others_running(tmp_path: Path) -> None:
+    """A crash (respawn: false) is reported, the other node keeps running to the end; exit status 1."""
+    beat = "import time\nfor i in range(8):\n    print('beat', i, flush=True); time.sleep(0.5)"
+    g = _graph(
+        tmp_path,
+        [_py_node("sleeper", beat), _py_node("crasher", "import sys, time; time.sleep(0.5); sys.exit(3)")],
+    )
+    out = subprocess.run(
+        [*BRINGUP, str(g), "--duration", "6", "--no-diagnostics"], capture_output=True, text=True, timeout=30
+    )
+    assert out.returncode == 1
+    assert "crasher: exited with status 3; not restarted" in out.stderr
+    assert "[sleeper] beat 7" in out.stdout  # it ran to its end after the crash at 0.5 s
+    assert "every node has exited" in out.stderr
+
+
+def test_required_node_stops_the_graph(tmp_path: Path) -> None:
     g = _graph(
         tmp_path,
         [
             _py_node("sleeper", "import time; time.sleep(60)"),
-            _py_node("crasher", "import sys, time; time.sleep(1.0); sys.exit(3)"),
+            _py_node("crasher", "import sys, time; time.sleep(1.0); sys.exit(3)", required=True),
         ],
     )
-    out = subprocess.run([*BRINGUP, str(g)], capture_output=True, text=True, timeout=20)
+    out = subprocess.run([*BRINGUP, str(g), "--no-diagnostics"], capture_output=True, text=True, timeout=20)
     assert out.returncode == 1
-    assert "crasher: died unexpectedly with status 3" in out.stderr
-    g2 = _graph(
-        tmp_path,
-        [_py_node("crasher", "print('run', flush=True)", respawn=True, respawn_delay=0.3)],
-        "g2.yaml",
-    )
-    out = subprocess.run([*BRINGUP, str(g2), "--duration", "4"], capture_output=True, text=True, timeout=20)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.count("[crasher] run") >= 2 and "restarting" in out.stderr
+    assert "crasher: exited with status 3; it is required: stopping the graph" in out.stderr
+    bad = _graph(tmp_path, [_py_node("x", "pass", required=True, respawn=True)], "bad.yaml")
+    with pytest.raises(bringup.GraphError, match="exclude each other"):
+        bringup.load_graph(bad)
+
+
+def test_respawn_after_delay_is_published_on_diagnostics(tmp_path: Path) -> None:
+    """respawn: true restarts after respawn_delay; every exit and restart is a /diagnostics status."""
+    procs = _dds.Procs(tmp_path, _dds.dds_env(tmp_path))
+    out = tmp_path / "diag.json"
+    g = _graph(tmp_path, [_py_node("crasher", "print('run', flush=True)", respawn=True, respawn_delay=0.3)])
+    try:
+        listen = procs.start(
+            "listen",
+            [
+                _dds.PY,
+                str(_dds.HERE / "_dds.py"),
+                "listen",
+                str(out),
+                "9",
+                "/diagnostics:diagnostic_msgs/msg/DiagnosticArray",
+            ],
+        )
+        assert _dds.wait_for(lambda: "listening" in procs.log("listen"), 15), procs.log("listen")
+        run = procs.start("bringup", [*BRINGUP, str(g), "--duration", "6"])
+        assert run.wait(30) == 0, procs.log("bringup")
+        assert listen.wait(30) == 0, procs.log("listen")
+    finally:
+        procs.stop_all()
+    log = procs.log("bringup")
+    assert log.count("[crasher] run") >= 2 and "restarting in 0.3 s" in log
+    from soft_model.bags import deserialize
+
+    seen = set()
+    for _topic, _rt, _st, h in __import__("json").loads(out.read_text()):
+        for st in deserialize(bytes.fromhex(h), "diagnostic_msgs/msg/DiagnosticArray").status:
+            assert st.name == "soft_bringup/crasher"
+            seen.add((int(st.level), st.message.split(";")[0].split(" (")[0]))
+    assert (1, "exited with status 0") in seen, seen  # WARN: restarting
+    assert (0, "restarted") in seen, seen
 
 
 # ------------------------------------------------------------------------------------------ graphs over DDS

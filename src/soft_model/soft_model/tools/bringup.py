@@ -14,6 +14,7 @@ Graph file (YAML): either a list of nodes or a mapping with ``nodes:`` and optio
         env: {}                        # extra environment
         respawn: false                 # restart this node when it exits (also --restart for all)
         respawn_delay: 1.0             # s
+        required: false                # its exit stops the whole graph (ROS 2 launch's on_exit=Shutdown)
 
 Executables are resolved in this order: the console script next to the Python interpreter (the
 venv's ``bin``), ``<prefix>/lib/<pkg>/<executable>`` for every prefix in ``AMENT_PREFIX_PATH`` /
@@ -23,8 +24,13 @@ venv's ``bin``), ``<prefix>/lib/<pkg>/<executable>`` for every prefix in ``AMENT
 Every output line of a node is printed as ``[name] line`` (stderr lines go to stderr). SIGINT
 (Ctrl-C) and SIGTERM are forwarded: each node gets SIGINT, then SIGTERM after ``--sigint-timeout``
 (default 2.5 s), then SIGKILL after ``--sigterm-timeout`` more (default 1.5 s): everything is down
-within 5 s. If a node exits while the graph runs and may not respawn, the others are stopped and
-the exit status is 1 (the node's name and status are printed). ``--dry-run`` prints the commands.
+within 5 s. A node that exits while the graph runs is restarted after ``respawn_delay`` if it may
+respawn; otherwise the rest of the graph keeps running (a crashed estimator must not take the
+simulated hardware, the recorder or the controller's venting down with it), unless the node is
+``required``: then every node is stopped. The exit status is 1 if any node died. Every start,
+death, restart and stop is printed as one ``[soft-bringup]`` line and published on ``/diagnostics``
+(``diagnostic_msgs/DiagnosticArray``, one status ``soft_bringup/<node>`` per node, also at 1 Hz;
+``--no-diagnostics`` turns it off). ``--dry-run`` prints the commands.
 """
 
 from __future__ import annotations
@@ -65,6 +71,7 @@ class NodeSpec:
         args: arguments before ``--ros-args``; ros_args: after it.
         env: extra environment variables.
         respawn: restart when it exits; respawn_delay: wait before restarting [s].
+        required: its exit stops the whole graph.
     """
 
     name: str
@@ -77,6 +84,7 @@ class NodeSpec:
     env: Mapping[str, str] = field(default_factory=dict)
     respawn: bool = False
     respawn_delay: float = 1.0
+    required: bool = False
 
 
 @dataclass(frozen=True)
@@ -100,6 +108,7 @@ _NODE_KEYS = {
     "env",
     "respawn",
     "respawn_delay",
+    "required",
 }
 
 
@@ -156,6 +165,12 @@ def load_graph(path: Path | str) -> Graph:
         if item.get("params_file"):
             refs = [item["params_file"], *refs]
         files = tuple(_find_params_file(str(r), path.parent, item["package"]) for r in refs)
+        if item.get("respawn") and item.get("required"):
+            raise GraphError(
+                f"{where}: 'respawn' and 'required' exclude each other (a required node's exit stops all)"
+            )
+        if float(item.get("respawn_delay", 1.0)) < 0:
+            raise GraphError(f"{where}: 'respawn_delay' must be >= 0 s, got {item['respawn_delay']!r}")
         for key in ("args", "ros_args"):
             if not isinstance(item.get(key, []), list):
                 raise GraphError(f"{where}: '{key}' must be a list of strings")
@@ -171,6 +186,7 @@ def load_graph(path: Path | str) -> Graph:
                 env={str(k): str(v) for k, v in (item.get("env") or {}).items()},
                 respawn=bool(item.get("respawn", False)),
                 respawn_delay=float(item.get("respawn_delay", 1.0)),
+                required=bool(item.get("required", False)),
             )
         )
     return Graph(path=path.resolve(), nodes=tuple(nodes), env=common_env)
@@ -341,12 +357,80 @@ class _Child:
             t.join(timeout)
 
 
+class GraphDiagnostics:
+    """``/diagnostics`` of the bringup: one status ``soft_bringup/<node>`` per node (rclpy imported here).
+
+    Levels: OK running, WARN exited and restarting, ERROR exited and not restarted (or required).
+    ``publish`` is called on every event and at 1 Hz; without rclpy (or with ``enabled=False``)
+    it does nothing and the ``[soft-bringup]`` lines remain the record.
+    """
+
+    def __init__(self, enabled: bool = True) -> None:
+        self._node: Any = None
+        self._pub: Any = None
+        self._mod: Any = None
+        self.states: dict[str, tuple[int, str]] = {}  # node -> (level, message)
+        if not enabled:
+            return
+        try:
+            import rclpy
+            from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+            from rclpy.signals import SignalHandlerOptions
+
+            rclpy.init(
+                args=["--ros-args", "-r", "__node:=soft_bringup"],
+                signal_handler_options=SignalHandlerOptions.NO,
+            )
+            self._node = rclpy.create_node("soft_bringup")
+            self._pub = self._node.create_publisher(DiagnosticArray, "/diagnostics", 10)
+            self._mod = (DiagnosticArray, DiagnosticStatus, KeyValue)
+        except Exception as exc:  # noqa: BLE001 - no ROS here: the log lines are the record
+            sys.stderr.write(f"[soft-bringup] /diagnostics off ({type(exc).__name__}: {exc})\n")
+            self._node = None
+
+    def set(self, name: str, level: int, message: str) -> None:
+        """Record a node's state and publish at once."""
+        self.states[name] = (level, message)
+        self.publish()
+
+    def publish(self) -> None:
+        """Publish every node's last state (no-op without rclpy)."""
+        if self._node is None:
+            return
+        array_cls, status_cls, kv_cls = self._mod
+        msg = array_cls()
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        for name, (level, text) in self.states.items():
+            st = status_cls(
+                level=bytes([level]), name=f"soft_bringup/{name}", message=text, hardware_id="soft_bringup"
+            )
+            st.values = [kv_cls(key="node", value=name)]
+            msg.status.append(st)
+        try:
+            self._pub.publish(msg)
+        except Exception:  # noqa: BLE001 - shutting down
+            pass
+
+    def close(self) -> None:
+        """Destroy the node and shut rclpy down (idempotent)."""
+        if self._node is not None:
+            import rclpy
+
+            self._node.destroy_node()
+            rclpy.try_shutdown()
+            self._node = None
+
+
+OK, WARN, ERROR = 0, 1, 2
+
+
 class Bringup:
     """Runs a graph: start, supervise (respawn or fail), stop within 5 s.
 
     Args:
         graph: the parsed graph.
         restart: respawn every node when it exits (in addition to per-node ``respawn``).
+        diagnostics: publish the nodes' states on ``/diagnostics`` (see :class:`GraphDiagnostics`).
         sigint_timeout, sigterm_timeout: escalation delays when stopping [s].
     """
 
@@ -358,6 +442,7 @@ class Bringup:
         sigterm_timeout: float = 1.5,
         out: IO[str] = sys.stdout,
         err: IO[str] = sys.stderr,
+        diagnostics: bool = True,
     ) -> None:
         self.graph = graph
         self.restart = restart
@@ -369,6 +454,9 @@ class Bringup:
         self.children: list[_Child] = []
         self._stop = threading.Event()
         self._reason = ""
+        self._done: set[int] = set()  # children that exited and will not be restarted
+        self.diagnostics = diagnostics
+        self.diag = GraphDiagnostics(False)
 
     def commands(self) -> list[tuple[NodeSpec, list[str], dict[str, str]]]:
         """(node, argv, extra env) for every node; raises GraphError if one cannot be resolved."""
@@ -379,8 +467,39 @@ class Bringup:
         self._reason = self._reason or reason
         self._stop.set()
 
+    def _on_exit(self, i: int, c: _Child, code: int, pending: dict[int, float]) -> int:
+        """React to child ``i`` having exited with ``code``; returns 1 if that is a failure, else 0."""
+        if i in pending:
+            if time.monotonic() >= pending[i]:
+                del pending[i]
+                c.join_logs(0.2)
+                c.restarts += 1
+                c.start()
+                self.diag.set(c.node.name, OK, f"restarted (restart {c.restarts}, pid {c.proc.pid})")  # type: ignore[union-attr]
+            return 0
+        if i in self._done:
+            return 0
+        c.join_logs(0.5)
+        if c.node.required:
+            c.say(f"exited with status {code}; it is required: stopping the graph")
+            self.diag.set(c.node.name, ERROR, f"exited with status {code} (required: graph stopped)")
+            self._done.add(i)
+            self.request_stop(f"required node {c.node.name} exited")
+            return 1
+        if c.node.respawn or self.restart:
+            c.say(f"exited with status {code}; restarting in {c.node.respawn_delay:g} s")
+            self.diag.set(
+                c.node.name, WARN, f"exited with status {code}; restarting in {c.node.respawn_delay:g} s"
+            )
+            pending[i] = time.monotonic() + c.node.respawn_delay
+            return 1 if code != 0 else 0
+        c.say(f"exited with status {code}; not restarted (respawn: false): the other nodes keep running")
+        self.diag.set(c.node.name, ERROR, f"exited with status {code}; not restarted")
+        self._done.add(i)
+        return 1
+
     def run(self, duration: float = 0.0) -> int:
-        """Start every node and supervise until stopped; returns the exit status (0, or 1 on a node death)."""
+        """Start every node and supervise until stopped; returns the exit status (0, or 1 if a node died)."""
         status = 0
         base_env = dict(os.environ)
         base_env.setdefault("PYTHONUNBUFFERED", "1")
@@ -390,36 +509,30 @@ class Bringup:
         for node, argv, extra in self.commands():
             env = {**base_env, **extra, **node.env}
             self.children.append(_Child(node, argv, env, self.out, self.err, self.lock))
+        self.diag = GraphDiagnostics(self.diagnostics)
         try:
             for c in self.children:
                 c.start()
+                self.diag.set(c.node.name, OK, f"running (pid {c.proc.pid})")  # type: ignore[union-attr]
             t_end = time.monotonic() + duration if duration > 0 else None
-            pending_restart: dict[int, float] = {}
+            pending: dict[int, float] = {}
+            next_diag = time.monotonic() + 1.0
             while not self._stop.wait(0.05):
                 if t_end is not None and time.monotonic() >= t_end:
                     self.request_stop(f"--duration {duration:g} s elapsed")
                     break
                 for i, c in enumerate(self.children):
                     code = c.poll()
-                    if code is None:
-                        continue
-                    if c.node.respawn or self.restart:
-                        if i not in pending_restart:
-                            c.say(f"exited with status {code}; restarting in {c.node.respawn_delay:g} s")
-                            pending_restart[i] = time.monotonic() + c.node.respawn_delay
-                        elif time.monotonic() >= pending_restart[i]:
-                            del pending_restart[i]
-                            c.join_logs(0.2)
-                            c.restarts += 1
-                            c.start()
-                    else:
-                        c.join_logs(0.5)
-                        c.say(f"died unexpectedly with status {code}: stopping the graph")
-                        status = 1
-                        self.request_stop(f"node {c.node.name} died")
-                        break
+                    if code is not None:
+                        status |= self._on_exit(i, c, code, pending)
+                if len(self._done) == len(self.children):
+                    self.request_stop("every node has exited")
+                if time.monotonic() >= next_diag:
+                    self.diag.publish()
+                    next_diag += 1.0
         finally:
             self.stop_all()
+            self.diag.close()
             shutil.rmtree(self.tmpdir, ignore_errors=True)
         return status
 
@@ -462,7 +575,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("graph", metavar="GRAPH.yaml")
     p.add_argument("--dry-run", action="store_true", help="print the commands and exit")
     p.add_argument(
-        "--restart", action="store_true", help="restart any node that exits (default: stop all, exit 1)"
+        "--restart", action="store_true", help="restart any node that exits (default: per node's respawn)"
+    )
+    p.add_argument(
+        "--no-diagnostics", action="store_true", help="do not publish the nodes' states on /diagnostics"
     )
     p.add_argument(
         "--duration", type=float, default=0.0, help="stop after this many seconds (0: until Ctrl-C)"
@@ -477,6 +593,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             restart=args.restart,
             sigint_timeout=args.sigint_timeout,
             sigterm_timeout=args.sigterm_timeout,
+            diagnostics=not args.no_diagnostics,
         )
         if args.dry_run:
             for node, cmd, extra in runner.commands():
