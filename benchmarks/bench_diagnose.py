@@ -126,7 +126,7 @@ def main() -> int:
         "",
         f"Candidate pre-fits integrated at: {result['prefit_rate']}.",
         "",
-        "How the ranking saves time (core/diagnose.py, core/identify.py): the candidate-only pre-fits "
+        "How the ranking saves time (soft_model/sysid/ranking.py, fit.py): the candidate-only pre-fits "
         "run the integrator at 50 Hz where that changes the baseline's training cost by at most 2 % "
         "(RankSettings.pre_f_s, pre_tol; training residuals and held-out scores at the full rate), "
         "the leader's two refinements use Broyden updates between finite-difference Jacobians "

@@ -41,28 +41,29 @@ THESIS = {"hookean_curvature_rms": 1.79, "hyperelastic_curvature_rms": 0.21, "no
 
 def load(quick: bool = False) -> tuple[list[Any], Any]:
     """(experiments [forced, oscillation], description). ``quick``: first 8 s of the forced run, 100 Hz."""
+    from dataclasses import replace
+
     from soft_model.bags import read_experiment
-    from soft_model.core.identify import Experiment
 
     forced = read_experiment(DATA / "openloop_p123_first25s")
     osc = read_experiment(DATA / "oscill_b17")
     desc = forced.description
-    ef = Experiment.from_data(forced, name="openloop_p123_first25s")
+    ef = forced
     if quick:
         ef = ef.window(0.0, 8.0)
     # 250 Hz -> 125 Hz keeps the 7-8 Hz bending mode and halves the work
     step = 4 if quick else 2
-    ef = Experiment(ef.name, ef.t_u[::step], ef.U[::step], ef.t[::step], ef.q[::step])
-    eo = Experiment.from_data(osc, name="oscill_b17")
-    q = eo.q.copy()
-    q[:, 2] = np.nan  # kappa_y of the oscillation is a placeholder, not a measurement
-    eo = Experiment(eo.name, eo.t_u, eo.U, eo.t, q)
+    ef = ef.subsampled(step)
+    q = osc.q.copy()
+    q[:, 2] = np.nan  # kappa_y of the oscillation is not measured
+    eo = replace(osc, q=q)
     return [ef, eo], desc
 
 
 def curvature_rms(model: Any, exp: Any, f_s: float) -> dict[str, float]:
     """Curvature RMS errors [1/m] of an open-loop simulation of a forced run (thesis metric: both axes)."""
-    from soft_model.core.diagnose import compute_metrics, signal_sets
+    from soft_model.sysid.metrics import compute_metrics
+    from soft_model.sysid.simulation import signal_sets
 
     s = signal_sets(model, [exp], f_s=f_s)[0]
     m = compute_metrics([s])
@@ -77,13 +78,13 @@ def curvature_rms(model: Any, exp: Any, f_s: float) -> dict[str, float]:
 
 
 def oscillation_rms_deg(
-    model: Any, exp: Any, x0: tuple[np.ndarray, np.ndarray] | None, length: float
+    model: Any, exp: Any, x0: Any, length: float
 ) -> float:
     """RMS error of the bending angle [deg] on the free oscillation (from the fitted initial state)."""
-    from soft_model.core.identify import simulate_experiment
+    from soft_model.sysid.simulation import simulate_experiment
 
-    q0, qd0 = (None, None) if x0 is None else x0
-    y, _ = simulate_experiment(model, exp, f_s=1000.0, q0=q0, qd0=qd0)
+    q0, qd0 = (None, None) if x0 is None else (x0.q0, x0.qd0)
+    y = simulate_experiment(model, exp, f_s=1000.0, q0=q0, qd0=qd0).y
     e = (exp.q[:, 1] - y[:, 1]) * length
     return float(math.degrees(np.sqrt(np.nanmean(e**2))))
 
@@ -98,10 +99,16 @@ def main() -> int:
     ap.add_argument("--out", default=str(HERE / "results"))
     args = ap.parse_args()
 
-    from soft_model.core.diagnose import RankSettings, analyze, rank_candidates, signal_sets
     from soft_model.core.effects import BASELINE, REGISTRY
-    from soft_model.core.identify import FitSettings, coarse_model, fit, split_in_time, with_effect
     from soft_model.core.model import build_model
+    from soft_model.sysid.analysis import analyze
+    from soft_model.sysid.experiment import Split, split_in_time
+    from soft_model.sysid.fit import fit
+    from soft_model.sysid.models import coarse_model, with_effect
+    from soft_model.sysid.output_error import FitSettings
+    from soft_model.sysid.ranking import RankSettings, rank_candidates
+    from soft_model.sysid.simulation import signal_sets
+    from soft_model.tools.diagnose_cli import ranking_info
     from soft_model.tools.modelfile import ModelFile, save_model_file
 
     t_all = time.perf_counter()
@@ -116,8 +123,8 @@ def main() -> int:
     )
     settings = FitSettings(f_s=f_s, max_nfev=6 if args.quick else 10, n_workers=args.workers)
     steps: list[dict[str, Any]] = []
-    tr, te = split_in_time([forced], 0.6)
-    split = ([tr[0], osc], [te[0]])
+    ts = split_in_time([forced], 0.6)
+    split = Split([ts.train[0], osc], [ts.test[0]], "first 60 % of the forced run + the oscillation")
     report_models = []
     def write_results() -> None:
         final = steps[-1]
@@ -197,13 +204,14 @@ def main() -> int:
             report_models.append((f"step {step}", model, sets, ana, None, None))
             break
         t1 = time.perf_counter()
-        cands, info = rank_candidates(
+        ranking = rank_candidates(
             model,
             exps,
             cands_all,
             RankSettings(n_workers=args.workers, f_s=f_s, cand_nfev=4 if args.quick else 6),
             split=split,
         )
+        cands, info = ranking.candidates, ranking_info(ranking)
         entry["ranking_s"] = round(time.perf_counter() - t1, 1)
         entry["candidates"] = [c.to_json(full=False) | {"verdict": c.evidence.get("verdict")} for c in cands]
         entry["heldout_nrmse_refit"] = info["baseline_nrmse_heldout"]

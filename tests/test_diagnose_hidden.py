@@ -32,24 +32,25 @@ HIDDEN = [
 
 
 @functools.cache
-def _rank(effect: str) -> tuple[list, dict]:
+def _rank(effect: str) -> tuple[list, object]:
     from soft_model.bags import read_experiment
-    from soft_model.core.diagnose import RankSettings, rank_candidates
     from soft_model.core.effects import BASELINE, REGISTRY
-    from soft_model.core.identify import Experiment, coarse_model
     from soft_model.core.model import build_model
+    from soft_model.sysid.models import coarse_model
+    from soft_model.sysid.ranking import RankSettings, rank_candidates
 
     exps = []
     for kind in ("train", "val"):
         path = BAGS / f"{effect}_{kind}"
         if not path.exists():
             pytest.skip(f"{path} missing: run soft-make-bags --out bags/")
-        exps.append(Experiment.from_data(read_experiment(path), name=path.name))
+        exps.append(read_experiment(path))
     desc = read_experiment(BAGS / f"{effect}_train").description
     start = coarse_model(
         build_model(desc, {n: REGISTRY[n].initial_guess(desc).to_params() for n in BASELINE}), 6
     )
-    return rank_candidates(start, exps, None, RankSettings(n_workers=2))
+    ranking = rank_candidates(start, exps, None, RankSettings(n_workers=2))
+    return ranking.candidates, ranking
 
 
 # Known limitations, kept visible as xfail with their measured reason (none at present). Not found
@@ -88,9 +89,9 @@ def test_adding_hidden_effect_halves_validation_error(effect: str) -> None:
     cands, info = _rank(effect)
     mine = next(c for c in cands if c.effect == effect)
     print(f"{effect}: rank {cands.index(mine) + 1}, error_reduction {mine.error_reduction:+.3f}, "
-          f"significant {mine.significant}, held-out {info['baseline_nrmse_heldout']:.4f} -> "
+          f"significant {mine.significant}, held-out {info.baseline_nrmse_heldout:.4f} -> "
           f"{mine.nrmse_test:.4f}")
-    assert mine.error_reduction >= 0.5, (mine.error_reduction, info["baseline_nrmse_heldout"])
+    assert mine.error_reduction >= 0.5, (mine.error_reduction, info.baseline_nrmse_heldout)
 
 
 @pytest.mark.timeout(900)

@@ -1,4 +1,4 @@
-"""core.identify: recovery of known parameters, partial measurements, moving start, several experiments."""
+"""sysid.fit: recovery of known parameters, partial measurements, moving start, several experiments."""
 
 from __future__ import annotations
 
@@ -10,7 +10,9 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src" / "soft_model"))
 
-from soft_model.core.identify import Experiment, FitSettings, fit  # noqa: E402
+from soft_model.sysid.experiment import Experiment  # noqa: E402
+from soft_model.sysid.fit import fit  # noqa: E402
+from soft_model.sysid.output_error import FitSettings  # noqa: E402
 
 
 def _truth(
@@ -68,7 +70,7 @@ def test_partial_measurement_and_two_experiments() -> None:
     assert ratio == pytest.approx(0.05 / 8.0e-8, rel=0.05)
     assert p["linear_elasticity.k_b[0]"] == pytest.approx(0.05, rel=0.15)
     assert res.n_x0 > 0  # the release starts moving: its initial state was estimated
-    q0, qd0 = res.x0[1]
+    q0, qd0 = res.x0[1].q0, res.x0[1].qd0
     assert q0[1] == pytest.approx(6.0, abs=0.3) and qd0[1] == pytest.approx(-40.0, rel=0.3)
     assert res.nrmse < 0.1
     assert np.all(np.isfinite(res.stderr)) and res.corr.shape == (len(res.names),) * 2
@@ -97,7 +99,8 @@ def _hyper_truth() -> tuple[Experiment, object]:
 @pytest.mark.timeout(600)
 def test_start_grid_finds_the_hyperelastic_rates() -> None:
     """The tanh rates a3, a6 start from the effect's grid (linear a1, a2, a4, a5 by equation error)."""
-    from soft_model.core.identify import seed_candidate, switched_off, with_effect
+    from soft_model.sysid.models import with_effect
+    from soft_model.sysid.starts import seed_candidate, switched_off
 
     exp, truth = _hyper_truth()
     base = _start(truth.description, 1.6)  # a linear k_b well above the true small-strain 0.05
@@ -105,8 +108,12 @@ def test_start_grid_finds_the_hyperelastic_rates() -> None:
         base, "hyperelastic_stiffening", seed_candidate(base, "hyperelastic_stiffening")
     )
     m = with_effect(base, "hyperelastic_stiffening", params)
-    kw = dict(max_nfev=3, equation_error=False, free_effects=("hyperelastic_stiffening",),
-              typical=tuple(typical.items()))
+    kw = dict(
+        max_nfev=3,
+        equation_error=False,
+        free_effects=("hyperelastic_stiffening",),
+        typical=tuple(typical.items()),
+    )
     off = fit(m, [exp], FitSettings(start_grid=False, **kw))
     res = fit(m, [exp], FitSettings(**kw))
     grid = res.equation_error["start_grid"]
@@ -116,7 +123,8 @@ def test_start_grid_finds_the_hyperelastic_rates() -> None:
 
 
 def test_equation_error_holds_the_parameters_that_are_not_free() -> None:
-    from soft_model.core.identify import equation_error, model_effect_params
+    from soft_model.sysid.equation_error import equation_error
+    from soft_model.sysid.models import model_effect_params
 
     exp, truth = _truth(8.0, "train", 4)
     start = _start(truth.description, 1.3)
@@ -141,7 +149,7 @@ def test_broyden_updates_fit_with_fewer_simulations() -> None:
 
 
 def test_fit_residuals_match_the_fit_and_change_with_the_rate() -> None:
-    from soft_model.core.identify import fit_residuals
+    from soft_model.sysid.output_error import fit_residuals
 
     forced, truth = _truth(6.0, "train", 7)
     st = FitSettings(f_s=50.0, max_nfev=2, equation_error=False)
@@ -160,9 +168,10 @@ def test_equation_error_fits_friction_along_the_measured_path(monkeypatch: pytes
     5x up on data with the bags' noise (0.2 1/m; errors in the regressors bias every equation-error
     estimate low, the output error refines them). Without path states mu stays where it was."""
     from soft_model.core.effects.coulomb_friction import CoulombFriction
-    from soft_model.core.identify import equation_error, model_effects, rebuild, with_effect
     from soft_model.core.integrate import TimeSettings, simulate
     from soft_model.core.model import build_model
+    from soft_model.sysid.equation_error import equation_error
+    from soft_model.sysid.models import model_effects, rebuild, with_effect
     from soft_model.tools.make_bags import programme, sim_description, true_effects
 
     true_fr = {"mu": [[0.04, 2.5e-4, 2.5e-4]], "slip": [[1.5e-3, 0.2, 0.2]]}

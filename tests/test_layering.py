@@ -1,12 +1,15 @@
 """Layering rules of docs/ARCHITECTURE.md, checked on every module of every package.
 
-1. Every module of ``<pkg>/core`` and ``<pkg>/tools`` (and ``soft_model.conversions``) imports in a
+1. Every module of ``<pkg>/core``, ``<pkg>/tools`` and ``soft_model/sysid`` (and
+   ``soft_model.conversions``) imports in a
    fresh interpreter with rclpy and the message packages blocked. Nothing is skipped: a module that
    imports rclpy at top level (itself or through another module) fails.
 2. Static: no ``core`` module imports ros/tools/conversions/rclpy/messages, does file I/O (open(),
    yaml, numpy/json file functions, Path.read_text, ...) or reads the clock (time.time, datetime.now,
    time.monotonic, ...). Measuring compute time (time.perf_counter, time.process_time) for reports
    is allowed. A justified exception is written on the offending line as ``# layering: allow <reason>``.
+3. Static: ``core`` never imports ``sysid``; ``sysid`` (identification and diagnosis) imports
+   ``core`` but never ros, tools or rclpy/messages.
 """
 
 from __future__ import annotations
@@ -54,7 +57,8 @@ def _modules(pkg: str, sub: str) -> Iterator[tuple[str, Path]]:
 
 CORE = [m for pkg in PACKAGES for m in _modules(pkg, "core")]
 TOOLS = [m for pkg in PACKAGES for m in _modules(pkg, "tools")]
-IMPORTABLE = [name for name, _ in CORE + TOOLS] + ["soft_model.conversions"]
+SYSID = list(_modules("soft_model", "sysid"))
+IMPORTABLE = [name for name, _ in CORE + TOOLS + SYSID] + ["soft_model.conversions"]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -171,9 +175,60 @@ def _forbidden_import(name: str) -> str | None:
         return "ROS package"
     if top in FORBIDDEN_MODULES:
         return "file I/O / bag library"
-    if top in PACKAGES and len(parts) > 1 and parts[1] in ("ros", "tools", "conversions"):
+    if top in PACKAGES and len(parts) > 1 and parts[1] in ("ros", "tools", "conversions", "sysid"):
         return f"core must not import {parts[1]}"
     return None
+
+
+def _sysid_forbidden_import(name: str) -> str | None:
+    """Why ``name`` must not be imported by a sysid module, or None."""
+    parts = name.split(".")
+    if is_blocked(name):
+        return "ROS package"
+    if parts[0] in PACKAGES and len(parts) > 1 and parts[1] in ("ros", "tools"):
+        return f"sysid must not import {parts[1]}"
+    return None
+
+
+def _imported(module: str, path: Path) -> list[tuple[int, str]]:
+    """(line, absolute module name) of every import of a module (relative imports resolved)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    pkg_of_module = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    out: list[tuple[int, str]] = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = pkg_of_module.split(".")
+                base = base[: len(base) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            out += [(node.lineno, target)] + [(node.lineno, f"{target}.{a.name}") for a in node.names]
+    return out
+
+
+@pytest.mark.parametrize(("module", "path"), SYSID, ids=[m for m, _ in SYSID])
+def test_sysid_module_rules(module: str, path: Path) -> None:
+    problems = [
+        f"{path.relative_to(ROOT)}:{line}: imports {name} ({why})"
+        for line, name in _imported(module, path)
+        if (why := _sysid_forbidden_import(name))
+    ]
+    assert not problems, "sysid layering rules broken:\n" + "\n".join(problems)
+
+
+def test_sysid_checker_catches_violations(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.py"
+    bad.write_text(
+        "import rclpy\nfrom ..tools import bagio\n"
+        "from soft_model.ros import params\nfrom ..core import model\n"
+    )
+    found = [n for _, n in _imported("soft_model.sysid.bad", bad) if _sysid_forbidden_import(n)]
+    assert "rclpy" in found and "soft_model.tools" in found and "soft_model.ros" in found
+    assert not any(n.startswith("soft_model.core") for n in found)
+    assert SYSID, "no sysid modules found"
 
 
 def _violations(module: str, path: Path) -> list[str]:
@@ -250,6 +305,7 @@ def test_static_checker_catches_violations(tmp_path: Path) -> None:
         "from std_msgs.msg import String\n"
         "from soft_model import conversions\n"
         "from ..tools import bagio\n"
+        "from ..sysid import fit\n"
         "from soft_model.ros.params import x\n"
         "from time import monotonic\n"
         "import time, datetime\n"
@@ -271,6 +327,7 @@ def test_static_checker_catches_violations(tmp_path: Path) -> None:
         "imports std_msgs.msg",
         "imports soft_model.conversions",
         "imports soft_model.tools",
+        "imports soft_model.sysid",
         "imports soft_model.ros.params",
         "clock function time.monotonic",
         "open()",

@@ -10,7 +10,7 @@ No rclpy anywhere in the package.
 """
 
 from soft_model.bags.errors import BagError
-from soft_model.bags.experiment import ExperimentData, read_experiment
+from soft_model.bags.experiment import Experiment, read_experiment
 from soft_model.bags.raw import RawMessage
 from soft_model.bags.reader import BagCut, BagMessages, read_messages
 from soft_model.bags.recovery import recover_mcap
@@ -24,7 +24,7 @@ __all__ = [
     "BagError",
     "BagMessages",
     "ContractBagWriter",
-    "ExperimentData",
+    "Experiment",
     "IncrementalWriter",
     "RawMessage",
     "deserialize",

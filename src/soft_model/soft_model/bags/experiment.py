@@ -2,7 +2,7 @@
 
 Messages become arrays through ``soft_model.conversions`` only. Reading is forgiving where data
 can be saved and strict where it cannot, and says so in one line each (logged as a warning and
-kept in ``ExperimentData.notes``):
+kept in ``Experiment.notes``):
 
 - a bag cut short (recorder killed, disk full) is read up to the cut: ``bag cut at 14.2 s of
   30 s: 47 % of its messages read``;
@@ -13,7 +13,7 @@ kept in ``ExperimentData.notes``):
   their range), or a given description for another robot than the bag's: ``BagError``, one line.
 
 Time base (CONTRACT section 2 and 6): every time is in seconds from the bag's first message (its
-earliest receive time, ``ExperimentData.t0_ns``); a message's time is its ``header.stamp``, or its
+earliest receive time, ``Experiment.t0_ns``); a message's time is its ``header.stamp``, or its
 receive time where the stamp is zero (and for the header-less ``/pressure/command``).
 """
 
@@ -33,8 +33,9 @@ from soft_model.bags.raw import RawMessage
 from soft_model.bags.reader import BagMessages, one_line, read_messages, warn
 from soft_model.bags.typestore import BELLOW_RE, FLUID_PRESSURE, TOPIC_TYPES, deserialize, typestore
 from soft_model.core.description import RobotDescription
+from soft_model.sysid.experiment import Experiment
 
-__all__ = ["KPA_LIKE_PEAK", "MIN_VALID_FRACTION", "ExperimentData", "read_experiment"]
+__all__ = ["KPA_LIKE_PEAK", "MIN_VALID_FRACTION", "Experiment", "read_experiment"]
 
 MIN_VALID_FRACTION = 0.5
 """A required topic with fewer finite samples than this share of its messages is refused."""
@@ -44,69 +45,10 @@ KPA_LIKE_PEAK = (5.0, 250.0)
 
 
 def _frozen(arr: np.ndarray | None) -> np.ndarray | None:
-    """Mark an array read-only (ExperimentData is immutable)."""
+    """Mark an array read-only (an Experiment read from a bag is immutable)."""
     if arr is not None:
         arr.setflags(write=False)
     return arr
-
-
-@dataclass(frozen=True)
-class ExperimentData:
-    """A contract bag as arrays. Times [s] from the bag's first message; SI units.
-
-    Optional signals are None when their topic is absent or empty.
-    """
-
-    path: Path
-    description: RobotDescription
-    t0_ns: int  # receive time of the bag's first message [ns since epoch]
-    t_p: np.ndarray  # (Tp,) [s] measured pressures on bellow 1's time base
-    pressures: np.ndarray  # (Tp, n_bellows) gauge [Pa]
-    t_q: np.ndarray  # (Tq,) [s] /joint_states
-    q: np.ndarray  # (Tq, nq) contract order, NaN where a joint was not in the message
-    qd: np.ndarray | None  # (Tq, nq) or None if no message had velocities
-    measured_joints: tuple[str, ...]  # joint names present in /joint_states, contract order
-    t_cmd: np.ndarray | None = None  # (Tc,) [s] receive times of /pressure/command
-    commands: np.ndarray | None = None  # (Tc, n_bellows) [Pa]; NaN rows for invalid commands
-    t_tip: np.ndarray | None = None  # (Tt,) [s]
-    tip: np.ndarray | None = None  # (Tt, 3) [m] in soft_base
-    t_imu: np.ndarray | None = None  # (Ti,) [s]
-    imu_quat: np.ndarray | None = None  # (Ti, 4) xyzw, tip frame in soft_base
-    imu_gyro: np.ndarray | None = None  # (Ti, 3) [rad/s], tip frame
-    imu_acc: np.ndarray | None = None  # (Ti, 3) [m/s^2], tip frame
-    t_sim: np.ndarray | None = None  # (Ts,) [s] /sim/joint_states
-    sim_q: np.ndarray | None = None  # (Ts, nq)
-    sim_qd: np.ndarray | None = None  # (Ts, nq) or None
-    topics: Mapping[str, str] = field(default_factory=dict)  # topic -> msgtype
-    message_counts: Mapping[str, int] = field(default_factory=dict)  # topic -> messages read
-    truncated: bool = False  # part of the bag could not be read (see notes)
-    notes: tuple[str, ...] = ()  # what was repaired or ignored, one line each
-
-    @property
-    def name(self) -> str:
-        """The bag's name (its directory or file name)."""
-        return self.path.name
-
-    @property
-    def n_bellows(self) -> int:
-        """Number of bellows (pressure columns)."""
-        return int(self.pressures.shape[1])
-
-    @property
-    def nq(self) -> int:
-        """Number of joints 3N."""
-        return int(self.q.shape[1])
-
-    @property
-    def joint_names(self) -> list[str]:
-        """Contract joint names in q order."""
-        return self.description.joint_names()
-
-    @property
-    def duration(self) -> float:
-        """Span of the pressure and joint time bases [s]."""
-        ends = [a[-1] for a in (self.t_p, self.t_q) if a.size]
-        return float(max(ends)) if ends else 0.0
 
 
 # --------------------------------------------------------------------------------------------------
@@ -403,7 +345,7 @@ def _commands(dec: _Decoded, nb: int, notes: list[str]) -> tuple[np.ndarray, np.
 
 def _optional(dec: _Decoded, desc: RobotDescription, t0_ns: int, path: Path,
               notes: list[str]) -> dict[str, Any]:
-    """The optional signals (commands, tip, IMU, simulated states) as ExperimentData fields."""
+    """The optional signals (commands, tip, IMU, simulated states) as Experiment fields."""
     kwargs: dict[str, Any] = {}
     if dec.cmd_t:
         t_c, commands = _commands(dec, desc.n_bellows, notes)
@@ -429,7 +371,7 @@ def read_experiment(
     description: RobotDescription | Mapping[str, Any] | None = None,
     *,
     pressure_unit: str = "Pa",
-) -> ExperimentData:
+) -> Experiment:
     """Read a contract bag into arrays.
 
     Args:
@@ -440,7 +382,7 @@ def read_experiment(
         pressure_unit: ``"Pa"`` (CONTRACT) or ``"kPa"`` for a bag recorded in kPa (converted).
 
     Returns:
-        ExperimentData with the time bases of the module docstring. Every note is also logged as
+        ``sysid.experiment.Experiment`` with the time bases of the module docstring. Every note is also logged as
         one warning line.
 
     Raises:
@@ -477,7 +419,8 @@ def read_experiment(
     kwargs = _optional(dec, desc, t0_ns, path, notes)
     for note in notes[len(src.notes):]:
         warn(f"{path}: {note}")
-    return ExperimentData(
+    return Experiment(
+        name=path.name,
         path=path,
         description=desc,
         t0_ns=int(t0_ns),

@@ -8,7 +8,7 @@ from soft_model.bags import (  # noqa: F401
     TOPIC_TYPES,
     BagError,
     ContractBagWriter,
-    ExperimentData,
+    Experiment,
     RawMessage,
     deserialize,
     new_message,

@@ -98,6 +98,20 @@ def model_json(
     return _clean(out)
 
 
+def ranking_info(ranking: Any) -> dict[str, Any]:
+    """The ranking's figures as the JSON's and report's ``rank_info`` mapping."""
+    return {
+        "split": ranking.split,
+        "baseline_nrmse_train": ranking.baseline_nrmse_train,
+        "baseline_nrmse_heldout": ranking.baseline_nrmse_heldout,
+        "baseline_params": ranking.baseline_params,
+        "baseline_fit_warnings": ranking.baseline_fit_warnings,
+        "elapsed_s": ranking.elapsed_s,
+        "prefit_rate": ranking.prefit_rate,
+        "timing_s": ranking.timing_s,
+    }
+
+
 def run(
     bags: Sequence[str],
     model_paths: Sequence[str],
@@ -113,9 +127,11 @@ def run(
 
     Raises ValueError (one line) when a bag or model file cannot be used.
     """
-    from soft_model.core.diagnose import RankSettings, analyze, rank_candidates, signal_sets
-    from soft_model.core.identify import coarse_model
     from soft_model.core.model import build_model
+    from soft_model.sysid.analysis import analyze
+    from soft_model.sysid.models import coarse_model
+    from soft_model.sysid.ranking import RankSettings, rank_candidates
+    from soft_model.sysid.simulation import signal_sets
     from soft_model.tools.identify_cli import load_experiments
     from soft_model.tools.modelfile import load_model_file
 
@@ -139,13 +155,14 @@ def run(
         after_sets: dict[str, Any] = {}
         if k == 0 and rank:
             try:
-                cands, info = rank_candidates(
+                ranking = rank_candidates(
                     model,
                     exps,
                     candidates,
                     RankSettings(n_workers=workers, f_s=f_s),
                     progress=progress or (lambda m, f: None),
                 )
+                cands, info = ranking.candidates, ranking_info(ranking)
             except (ValueError, np.linalg.LinAlgError, RuntimeError, FloatingPointError) as exc:
                 # the analysis ran; the ranking could not: say so in the JSON, keep exit 0
                 cands, info = [], {"split": None, "error": f"candidate ranking failed: {exc}"}

@@ -6,7 +6,7 @@ Without ``--model`` the start is the baseline (gravity, linear_elasticity, rayle
 pneumatic_actuation) at the registry's start values for the bag's robot description (geometric
 actuation gains). Each ``--add`` effect is added (seeded from the data where it can be: sensor
 offsets from the mean error, misalignment from the best rotation). The fit (equation error, then
-output error, see ``soft_model.core.identify``) is written to MODEL.yaml with a ``fit:`` section:
+output error, see ``soft_model.sysid.fit``) is written to MODEL.yaml with a ``fit:`` section:
 figures of the fit per bag, parameter standard errors, strong correlations and warnings.
 
 Exit status 0 on success; 2 with one line on standard error when a bag or model file cannot be used.
@@ -30,12 +30,11 @@ def _die(msg: str, code: int = 2) -> int:
 
 
 def load_experiments(paths: Sequence[str], description: Any = None) -> tuple[list[Any], Any]:
-    """Read bags into ``identify.Experiment`` list and the robot description (first bag's or given).
+    """Read bags into a list of ``sysid.Experiment`` and the robot description (first bag's or given).
 
     Raises ValueError (one line) for unreadable bags or missing topics.
     """
     from soft_model.bags import read_experiment
-    from soft_model.core.identify import Experiment
 
     exps = []
     desc = description
@@ -49,8 +48,7 @@ def load_experiments(paths: Sequence[str], description: Any = None) -> tuple[lis
             raise ValueError(f"{p}: no /robot_description in the bag; give --description")
         if data.q is None or not np.isfinite(np.asarray(data.q)).any():
             raise ValueError(f"{p}: /joint_states has no measured joint")
-        e = Experiment.from_data(data, name=Path(p).name)
-        exps.append(e)
+        exps.append(data)
     return exps, desc
 
 
@@ -68,16 +66,16 @@ def start_model(desc: Any, model_path: str | None) -> tuple[Any, Any]:
 
 def add_effects(model: Any, names: Sequence[str], exps: Sequence[Any]) -> Any:
     """The model with each effect of ``names`` added (seeded from the fitted model and the data)."""
-    from soft_model.core.diagnose import _data_seed
     from soft_model.core.effects import REGISTRY
-    from soft_model.core.identify import model_effects, with_effect
+    from soft_model.sysid.models import model_effects, with_effect
+    from soft_model.sysid.starts import data_seed
 
     for n in names:
         if n not in REGISTRY:
             raise ValueError(f"--add {n}: unknown effect, expected one of {sorted(REGISTRY)}")
         if n in model_effects(model):
             continue
-        model = with_effect(model, n, _data_seed(model, n, exps, 100.0))
+        model = with_effect(model, n, data_seed(model, n, exps, 100.0))
     return model
 
 
@@ -135,7 +133,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
 
     from soft_model.bags import BagError
-    from soft_model.core.identify import FitSettings, default_workers, fit
+    from soft_model.sysid.executor import default_workers
+    from soft_model.sysid.fit import fit
+    from soft_model.sysid.output_error import FitSettings
     from soft_model.tools.modelfile import ModelFile, load_description, save_model_file
 
     t0 = time.perf_counter()
@@ -199,7 +199,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _per_bag_figures(model: Any, exps: Sequence[Any], f_s: float) -> dict[str, Any]:
     """q_rms / tip / nrmse of the fitted model on each bag (open loop, as soft-sim)."""
-    from soft_model.core.diagnose import compute_metrics, signal_sets
+    from soft_model.sysid.metrics import compute_metrics
+    from soft_model.sysid.simulation import signal_sets
 
     out = {}
     for e, s in zip(exps, signal_sets(model, exps, f_s=f_s), strict=True):

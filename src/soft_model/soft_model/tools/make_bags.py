@@ -739,9 +739,9 @@ def _simulate(
 ) -> dict[str, Any]:
     """Simulate ``effects`` on ``desc`` driven by ``U_fine`` (T, 3) [Pa] on ``t_fine`` (1 kHz) from
     the static pose of the first pressures, sample at ``rate`` and add the noise of :data:`NOISE`."""
-    from soft_model.core.identify import static_q, tip_positions
     from soft_model.core.integrate import TimeSettings, simulate
     from soft_model.core.model import build_model, output
+    from soft_model.sysid.simulation import static_q, tip_positions
 
     model = build_model(desc, effects)
     duration = len(t_fine) / 1000.0

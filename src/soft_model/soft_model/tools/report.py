@@ -77,7 +77,7 @@ def error_figure(
     sets: Sequence[Any], scales: np.ndarray, failures: Sequence[Mapping[str, Any]], title: str
 ) -> Any:
     """Normalized error over time with the failure windows shaded."""
-    from soft_model.core.diagnose import normalized_error, running_rms
+    from soft_model.sysid.signals import normalized_error, running_rms
 
     plt = _plt()
     fig, axes = plt.subplots(len(sets), 1, figsize=(10, 2.2 * len(sets)), squeeze=False)
@@ -155,7 +155,7 @@ def write_report(out_dir: str | Path, result: Mapping[str, Any]) -> Path:
     """Write out_dir/index.html (+ PNGs). ``result`` is what ``diagnose_cli.run`` returns.
 
     Expected keys: ``models``: list of dicts with ``name``, ``json`` (the CONTRACT JSON), ``sets``
-    (SignalSets), ``analysis`` (diagnose.analyze output), ``candidates`` (CandidateResult list),
+    (SignalSets), ``analysis`` (sysid.analysis.analyze output), ``candidates`` (CandidateResult list),
     ``after`` ({label: SignalSets}) ; ``bags``: list of bag paths.
     """
     out = Path(out_dir)

@@ -121,7 +121,7 @@ class CoulombFriction(EffectBase):
         )
 
     def start_grid(self, q: np.ndarray) -> list[np.ndarray]:
-        """Start values of ``slip`` for identification (``identify.fit``): mu enters linearly and
+        """Start values of ``slip`` for identification (``sysid.fit.fit``): mu enters linearly and
         is re-estimated by equation error at each grid point; slip does not, and a fit started far
         from it hardly moves it. Grid: slip = {0.01, 0.02, 0.05} x the 95th percentile of |q_j|
         over the measurements (NaN-aware; 1e-3 / 0.1 where a joint is not measured).

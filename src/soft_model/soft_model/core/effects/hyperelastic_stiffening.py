@@ -117,7 +117,7 @@ class HyperelasticStiffening(EffectBase):
         return np.tile([True, True, False, True, True, False], self.alpha.shape[0])
 
     def start_grid(self, q: np.ndarray) -> list[np.ndarray]:
-        """Start values of the nonlinear rates a3, a6 for identification (``identify.fit``).
+        """Start values of the nonlinear rates a3, a6 for identification (``sysid.fit.fit``).
 
         a1, a2, a4, a5 enter the force linearly and are re-estimated for each grid point by the
         equation error; a3, a6 do not, and a fit started far from them hardly moves them (the
