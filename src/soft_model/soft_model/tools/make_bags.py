@@ -36,6 +36,7 @@ import numpy as np
 import yaml
 
 from soft_model.core.description import LinkDescription, RobotDescription
+from soft_model.sysid.separation import LIMITS, ProgrammeLimits
 
 NOISE = {"curvature": 0.2, "elongation": 0.001, "pressure": 100.0, "tip": 0.0005}
 """Measurement noise std: curvature [1/m], elongation [-], pressure [Pa], tip [m] (like the estimator's)."""
@@ -432,35 +433,6 @@ def programme(kind: str, duration: float = 30.0, design: str = "standard") -> tu
 # ----------------------------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
-class ProgrammeLimits:
-    """What the generic programme may command (the robot's working range within the regulators').
-
-    Attributes:
-        p_min, p_max: commanded pressure range [Pa] (gauge); the regulators of
-            config/drivers/pressure_regulators.yaml clamp at +-100 kPa, the thesis trunk bends to
-            about 0.7 rad at 50 kPa and its bellows are not made for more than -20 kPa of vacuum.
-        time_constant: first-order response of the regulators [s] (config: 0.05 s).
-        f_max: highest chirp frequency [Hz] (the regulators pass about 1 / (2 pi 0.05 s) = 3 Hz
-            with little loss; above, the chirp's amplitude falls by the regulator's response).
-    """
-
-    p_min: float = -20e3
-    p_max: float = 50e3
-    time_constant: float = 0.05
-    f_max: float = 10.0
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.p_min) and math.isfinite(self.p_max) and self.p_min < 0 < self.p_max):
-            raise ValueError(f"p_min, p_max: got {self.p_min}, {self.p_max}, expected p_min < 0 < p_max")
-        if not self.time_constant > 0:
-            raise ValueError(f"time_constant: got {self.time_constant}, expected > 0 s")
-        if not self.f_max > 0:
-            raise ValueError(f"f_max: got {self.f_max}, expected > 0 Hz")
-
-
-LIMITS = ProgrammeLimits()
-"""Limits of the generic programme (and of the separating-experiment search)."""
 
 SEGMENT_KINDS: tuple[str, ...] = (
     "step_one",
