@@ -2,11 +2,11 @@
 # Units in brackets; see docs/perception.md. `estimator --help` lists every parameter with its range.
 estimator:
   ros__parameters:
-    # inputs (realsense2_camera 4.x names: node /camera/camera)
-    color_topic: /camera/camera/color/image_raw
-    depth_topic: /camera/camera/aligned_depth_to_color/image_raw
-    camera_info_topic: /camera/camera/color/camera_info
-    imu_topic: /imu/data
+    # inputs (realsense2_camera 4.x names: node /camera/camera), node-relative: a namespace moves them
+    color_topic: camera/camera/color/image_raw
+    depth_topic: camera/camera/aligned_depth_to_color/image_raw
+    camera_info_topic: camera/camera/color/camera_info
+    imu_topic: imu/data
     # sensors used and when they count as missing
     use_camera: true
     use_imu: true

@@ -7,5 +7,5 @@ model_monitor:
     substeps: 2                   # trapezoid steps per period
     reanchor_interval: 5.0        # s, reset to the latest /joint_states this often (0: only at start)
     error_window: 10.0            # s, window of /model/nrmse
-    joint_states_topic: "/joint_states"
+    joint_states_topic: "joint_states"
     spatial_steps: 30

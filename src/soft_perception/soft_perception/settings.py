@@ -72,10 +72,10 @@ def param_doc(f: dataclasses.Field) -> ParamDoc:
 class EstimatorParams:
     """Parameters of the estimator node (see config/estimator.yaml)."""
 
-    color_topic: str = param(COLOR_TOPIC, "colour image topic (rgb8 or bgr8)")
-    depth_topic: str = param(DEPTH_TOPIC, "aligned depth image topic (16UC1 mm or 32FC1 m)")
-    camera_info_topic: str = param(COLOR_INFO_TOPIC, "colour camera_info topic")
-    imu_topic: str = param("/imu/data", "tip IMU topic (orientation of the tip frame in soft_base)")
+    color_topic: str = param(COLOR_TOPIC.lstrip("/"), "colour image topic (rgb8 or bgr8)")
+    depth_topic: str = param(DEPTH_TOPIC.lstrip("/"), "aligned depth image topic (16UC1 mm or 32FC1 m)")
+    camera_info_topic: str = param(COLOR_INFO_TOPIC.lstrip("/"), "colour camera_info topic")
+    imu_topic: str = param("imu/data", "tip IMU topic (orientation of the tip frame in soft_base)")
     rate_hz: float = param(
         100.0, "filter step and /joint_states rate between camera frames", unit="Hz", range=(1.0, 1000.0)
     )

@@ -119,8 +119,8 @@ class ImuNode(Node):
                                     bias_samples=bias_samples, max_retries=max_retries,
                                     reinit_after=reinit_after)
         self._reported_state = "init"
-        self.pub_raw = self.create_publisher(Imu, "/imu/data_raw", 10)
-        self.pub_data = self.create_publisher(Imu, "/imu/data", 10)
+        self.pub_raw = self.create_publisher(Imu, "imu/data_raw", 10)
+        self.pub_data = self.create_publisher(Imu, "imu/data", 10)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.timer = self.create_timer(1.0 / self.rate, self.on_timer)
         self.diag_timer = self.create_timer(diag_period, self.publish_diagnostics)

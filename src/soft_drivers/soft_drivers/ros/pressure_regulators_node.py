@@ -30,10 +30,10 @@ from soft_drivers.ros.hil import load_plugin
 from soft_model.conversions import (
     CommandError,
     bellow_frame,
-    bellow_topic,
     fill_fluid_pressure,
     pressure_command_to_array,
 )
+from soft_model.ros.names import bellow_pressure
 from soft_model.ros.node_main import run_node, set_realtime
 from soft_model.ros.params import declare_and_read, describe, param, resolve_file
 
@@ -177,11 +177,11 @@ class PressureRegulatorsNode(Node):
                     raise ValueError("fake_plugin needs backend fake")
                 load_plugin(plugin)(self, self.fake)
             self.pub_pressure = [
-                self.create_publisher(FluidPressure, bellow_topic(k + 1), 10) for k in range(self.n)
+                self.create_publisher(FluidPressure, bellow_pressure(k + 1), 10) for k in range(self.n)
             ]
             self.pub_setpoint = self.create_publisher(Float64MultiArray, "~/setpoint", 10)
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-            self.sub = self.create_subscription(Float64MultiArray, "/pressure/command", self.on_command, 10)
+            self.sub = self.create_subscription(Float64MultiArray, "pressure/command", self.on_command, 10)
             self.timer = self.create_timer(1.0 / rate, self.on_timer)
             self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
             set_realtime(self.get_logger(), p.rt_priority)

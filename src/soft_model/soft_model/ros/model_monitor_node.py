@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from soft_model.ros import names
 from soft_model.ros.node_main import MODEL_ERRORS, run_node
 from soft_model.ros.params import (
     declare_and_read,
@@ -55,7 +56,7 @@ class MonitorParams:
         range=(0.0, 3600.0),
     )
     error_window: float = param(10.0, "window of the running nrmse", unit="s", range=(0.1, 3600.0))
-    joint_states_topic: str = param("/joint_states", "measured/estimated configuration to compare with")
+    joint_states_topic: str = param("joint_states", "measured/estimated configuration to compare with")
     spatial_steps: int = param(30, "spatial steps of the body's sweep (SpatialSettings.n_s)", range=(1, 2000))
 
 
@@ -129,12 +130,12 @@ def _make_node_class() -> type:
             self._JointState, self._Float64 = JointState, Float64
             for k in range(self.nb):
                 self.create_subscription(
-                    FluidPressure, cv.bellow_topic(k + 1), lambda m, k=k: self._on_pressure(k, m), 10
+                    FluidPressure, names.bellow_pressure(k + 1), lambda m, k=k: self._on_pressure(k, m), 10
                 )
             self.create_subscription(JointState, p.joint_states_topic, self._on_joint_states, 10)
-            self.pub_model = self.create_publisher(JointState, "/model/joint_states", 10)
-            self.pub_error = self.create_publisher(JointState, "/model/error", 10)
-            self.pub_nrmse = self.create_publisher(Float64, "/model/nrmse", 10)
+            self.pub_model = self.create_publisher(JointState, "model/joint_states", 10)
+            self.pub_error = self.create_publisher(JointState, "model/error", 10)
+            self.pub_nrmse = self.create_publisher(Float64, "model/nrmse", 10)
             self.create_timer(1.0 / p.rate_hz, self._on_timer)
             self.get_logger().info(
                 f"model {p.model_file} ({', '.join(self.model.names)}), {p.rate_hz:g} Hz, "

@@ -41,6 +41,7 @@ import numpy as np
 import yaml
 
 from soft_model.core.lie import exp_so3
+from soft_model.ros import names
 from soft_model.ros.node_main import MODEL_ERRORS, run_node, set_realtime
 from soft_model.ros.params import (
     ParameterError,
@@ -293,19 +294,19 @@ def _make_node_class() -> type:
             self.hw = p.publish_hardware_topics
             if self.hw:
                 self.pub_p = [
-                    self.create_publisher(FluidPressure, cv.bellow_topic(k + 1), 10) for k in range(nb)
+                    self.create_publisher(FluidPressure, names.bellow_pressure(k + 1), 10) for k in range(nb)
                 ]
-                self.pub_imu_raw = self.create_publisher(Imu, "/imu/data_raw", 10)
-                self.pub_imu = self.create_publisher(Imu, "/imu/data", 10)
+                self.pub_imu_raw = self.create_publisher(Imu, "imu/data_raw", 10)
+                self.pub_imu = self.create_publisher(Imu, "imu/data", 10)
             else:
-                self.pub_sim_imu = self.create_publisher(Imu, "/sim/imu", 10)
-            self.pub_truth = self.create_publisher(JointState, "/sim/joint_states", 10)
+                self.pub_sim_imu = self.create_publisher(Imu, "sim/imu", 10)
+            self.pub_truth = self.create_publisher(JointState, "sim/joint_states", 10)
             self.pub_js = (
-                self.create_publisher(JointState, "/joint_states", 10) if p.publish_joint_states else None
+                self.create_publisher(JointState, "joint_states", 10) if p.publish_joint_states else None
             )
-            self.pub_markers = self.create_publisher(MarkerArray, "/robot_markers", 10)
+            self.pub_markers = self.create_publisher(MarkerArray, "robot_markers", 10)
             latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-            self.pub_desc = self.create_publisher(String, "/robot_description", latched)
+            self.pub_desc = self.create_publisher(String, "robot_description", latched)
             self.pub_desc.publish(cv.fill_string(String(), description_to_yaml(self.desc)))
             self.pub_clock = self.create_publisher(Clock, "/clock", 10) if p.time_mode == "fast" else None
             self._msgs = (FluidPressure, Imu, JointState, Marker, MarkerArray, Point, Clock)
@@ -315,7 +316,7 @@ def _make_node_class() -> type:
                 self.sub = self.create_subscription(Float64MultiArray, p.input_topic, self.on_input, 10)
             else:
                 self.sub = self.create_subscription(
-                    Float64MultiArray, "/pressure/command", self.on_command, 10
+                    Float64MultiArray, "pressure/command", self.on_command, 10
                 )
 
             # sensor plug-ins

@@ -1,12 +1,13 @@
 """Node ``state_publisher``: the robot's TF tree from its configuration (the soft robot's
 ``robot_state_publisher``).
 
-Subscribes ``joint_states`` (node-relative: a namespace moves it; sensor_msgs/JointState, contract
-names) and ``/robot_description`` (latched). Publishes on ``/tf`` ``soft_base -> link1_tip -> ...
--> link<N>_tip`` for every ``joint_states`` message (at most ``max_rate_hz``), stamped with the
-message's stamp, and once on ``/tf_static`` ``link<N>_tip -> soft_tip`` (the IMU) and
-``bellow<k>`` (frames of ``/bellow<k>/pressure``). Frames and their maths:
-:mod:`soft_model.core.frames`. Joints missing from a message keep their last value (0 at start).
+Subscribes ``joint_states`` (sensor_msgs/JointState, contract names) and ``robot_description``
+(latched), both node-relative (:mod:`soft_model.ros.names`). Publishes on ``/tf``
+``soft_base -> link1_tip -> ... -> link<N>_tip`` for every ``joint_states`` message (at most
+``max_rate_hz``), stamped with the message's stamp, and once on ``/tf_static``
+``link<N>_tip -> soft_tip`` (the IMU) and ``bellow<k>`` (frames of ``/bellow<k>/pressure``).
+Frames and their maths: :mod:`soft_model.core.frames`.
+Joints missing from a message keep their last value (0 at start).
 """
 
 from __future__ import annotations
@@ -60,7 +61,7 @@ class StatePublisherNode(Node):
         latched = QoSProfile(
             depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
         )
-        self.create_subscription(String, "/robot_description", self.on_description, latched)
+        self.create_subscription(String, "robot_description", self.on_description, latched)
         self.create_subscription(JointState, "joint_states", self.on_joint_states, 10)
 
     def on_description(self, msg: Any) -> None:
@@ -71,7 +72,7 @@ class StatePublisherNode(Node):
         try:
             desc = description_from_yaml(cv.string_data(msg))
         except ValueError as exc:
-            self.get_logger().error(f"/robot_description: {exc}")
+            self.get_logger().error(f"robot_description: {exc}")
             return
         if self.body is not None and desc.joint_names() == self.names:
             return

@@ -33,6 +33,7 @@ import numpy as np
 from soft_model import conversions as cv
 from soft_model.core.dynamics import Body
 from soft_model.core.kinematics import backbone
+from soft_model.ros.names import relative
 
 from ..core.camera import (
     COLOR_INFO_TOPIC,
@@ -130,10 +131,10 @@ class RgbdCameraSensor:
         self.renderer = RgbdRenderer(self.intr, pose, scene, noise, seed=int(params.get("seed", 0)))
         body = getattr(model, "body", None)
         self.body: Body = body if isinstance(body, Body) else Body.from_description(desc)
-        self.pub_color = node.create_publisher(Image, COLOR_TOPIC, 5)
-        self.pub_depth = node.create_publisher(Image, DEPTH_TOPIC, 5)
-        self.pub_color_info = node.create_publisher(CameraInfo, COLOR_INFO_TOPIC, 5)
-        self.pub_depth_info = node.create_publisher(CameraInfo, DEPTH_INFO_TOPIC, 5)
+        self.pub_color = node.create_publisher(Image, relative(COLOR_TOPIC), 5)
+        self.pub_depth = node.create_publisher(Image, relative(DEPTH_TOPIC), 5)
+        self.pub_color_info = node.create_publisher(CameraInfo, relative(COLOR_INFO_TOPIC), 5)
+        self.pub_depth_info = node.create_publisher(CameraInfo, relative(DEPTH_INFO_TOPIC), 5)
         self.frames = 0
         self._threaded = bool(params.get("threaded", True))
         self._job: tuple[int, np.ndarray, np.ndarray] | None = None

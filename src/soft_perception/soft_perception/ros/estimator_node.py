@@ -29,6 +29,7 @@ import numpy as np
 
 from soft_model import conversions as cv
 from soft_model.core.frames import BASE_FRAME, transform_from_matrix
+from soft_model.ros import names
 from soft_model.ros.node_main import BAD_PARAMETERS, run_node
 from soft_model.ros.params import declare_and_read, describe, param
 
@@ -105,13 +106,13 @@ def _make_node() -> Any:
             self._pressure_subs: list[Any] = []
             self._camera_frame = "camera_color_optical_frame"
             self._camera_tf: np.ndarray | None = None
-            self.pub_js = self.create_publisher(JointState, "/joint_states", 10)
-            self.pub_tip = self.create_publisher(PointStamped, "/tip/position", 10)
+            self.pub_js = self.create_publisher(JointState, "joint_states", 10)
+            self.pub_tip = self.create_publisher(PointStamped, "tip/position", 10)
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
             latched = QoSProfile(
                 depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
             )
-            self.create_subscription(String, "/robot_description", self._on_description, latched)
+            self.create_subscription(String, "robot_description", self._on_description, latched)
             img_qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
             self.create_subscription(Image, self.p.color_topic, self._on_color, img_qos)
             self.create_subscription(Image, self.p.depth_topic, self._on_depth, img_qos)
@@ -147,7 +148,7 @@ def _make_node() -> Any:
             self._pressure_subs = [
                 self.create_subscription(
                     self._Fluid,
-                    cv.bellow_topic(k),
+                    names.bellow_pressure(k),
                     lambda m, i=k - 1: self._on_pressure(i, m),
                     qos_profile_sensor_data,
                 )

@@ -47,7 +47,12 @@ def run(
     desc = load_description(description) if description else None
     pipeline = None
     names: list[str] = []
-    image_topics = {params.color_topic, params.depth_topic, params.camera_info_topic}
+    # the node's topic parameters are node-relative; a bag of the root namespace has them absolute
+    color_t, depth_t, info_t, imu_t = (
+        "/" + t.lstrip("/")
+        for t in (params.color_topic, params.depth_topic, params.camera_info_topic, params.imu_topic)
+    )
+    image_topics = {color_t, depth_t, info_t}
     color: tuple[int, np.ndarray] | None = None
     depth: tuple[int, np.ndarray] | None = None
     pressures: np.ndarray | None = None
@@ -109,7 +114,7 @@ def run(
                 stamp = cv.header_stamp_ns(msg) if hasattr(msg, "header") else 0
                 stamp = stamp or log_ns
                 t = cv.ns_to_s(stamp)
-                if topic == params.imu_topic:
+                if topic == imu_t:
                     imu = cv.imu_to_arrays(msg)
                     if imu.has_orientation:
                         pipeline.add_imu(t, imu.quat_xyzw, imu.gyro)
@@ -125,10 +130,10 @@ def run(
                             pipeline.add_pressures(tp, pressures.copy())
                             t_data = tp if t_data is None else max(t_data, tp)
                             advance(t_data)
-                elif topic == params.camera_info_topic:
+                elif topic == info_t:
                     pipeline.set_intrinsics(camera_info_intrinsics(msg))
-                elif topic in (params.color_topic, params.depth_topic) and params.use_camera:
-                    kind = "color" if topic == params.color_topic else "depth"
+                elif topic in (color_t, depth_t) and params.use_camera:
+                    kind = "color" if topic == color_t else "depth"
                     try:
                         arr = decode_image(msg, kind)
                     except cv.ImageError as exc:
