@@ -182,32 +182,52 @@ def test_saturation_projection_in_closed_loop() -> None:
         assert np.array_equal(res.theta[k + 1], res.theta[k])
 
 
-def test_safety_timeout_and_nan() -> None:
-    """Timeout and NaN latch a fault: zero command until reset plus a fresh valid state."""
-    s = SafetyMonitor(3, 0.1)
+def test_safety_short_gap_degrades_and_resumes() -> None:
+    """A gap of one control period beyond the timeout: zero pressure, no latch; the state's return
+    resumes control and reports the gap's length."""
+    s = SafetyMonitor(3, state_timeout=0.1, latch_after=1.0)
     u = np.array([1e3, 2e3, 3e3])
-    assert not s.check(0.0).ok  # no state yet: not ok, but no fault
-    assert s.fault == ""
+    st = s.check(0.0)
+    assert not st.ok and st.mode == "waiting" and s.fault == ""
     s.on_state(0.0, np.zeros(3), np.zeros(3))
     st = s.check(0.05)
     assert st.ok and np.array_equal(s.filter(st, u), u)
-    st = s.check(0.16)
-    assert not st.ok and "timeout" in st.fault
+    st = s.check(0.104)  # 0.1 s timeout + one 4 ms control period
+    assert not st.ok and st.mode == "gap" and st.fault == "" and "0.104 s > 0.100 s" in st.message
     assert np.array_equal(s.filter(st, u), np.zeros(3))
-    s.on_state(0.17, np.zeros(3), np.zeros(3))
-    assert not s.check(0.18).ok  # latched
+    s.on_state(0.108, np.zeros(3), np.zeros(3))
+    st = s.check(0.108)
+    assert st.ok and st.mode == "ok" and abs(st.recovered - 0.108) < 1e-12 and "resumed" in st.message
+    assert s.check(0.112).recovered == 0.0 and s.gaps == 1
+
+
+def test_safety_long_gap_latches_until_reset_and_fresh_state() -> None:
+    s = SafetyMonitor(3, state_timeout=0.1, latch_after=1.0)
+    s.on_state(0.0, np.zeros(3), np.zeros(3))
+    assert s.check(0.5).mode == "gap"
+    st = s.check(1.01)
+    assert st.mode == "fault" and "1.010 s > latch_after 1.000 s" in st.fault
+    s.on_state(1.02, np.zeros(3), np.zeros(3))
+    assert not s.check(1.03).ok  # latched: a returning state does not clear it
     s.reset()
-    assert not s.check(0.19).ok  # still needs a fresh state
-    s.on_state(0.2, np.zeros(3), np.zeros(3))
-    assert s.check(0.21).ok
-    s.on_state(0.22, np.array([0.0, np.nan, 0.0]), np.zeros(3))
-    st = s.check(0.23)
-    assert not st.ok and "NaN" in st.fault
-    assert np.array_equal(s.filter(st, u), np.zeros(3))
-    s.reset()
-    s.on_state(0.3, np.zeros(3), np.zeros(3))
-    st = s.check(0.31)
-    assert np.array_equal(s.filter(st, np.array([np.nan, 0.0, 0.0])), np.zeros(3)) and s.fault
+    assert s.check(1.04).mode == "waiting"  # still needs a fresh state
+    s.on_state(1.05, np.zeros(3), np.zeros(3))
+    assert s.check(1.06).ok
+    with pytest.raises(ValueError, match="latch_after"):
+        SafetyMonitor(3, state_timeout=0.5, latch_after=0.5)
+
+
+def test_safety_nan_state_is_a_missing_sample_and_nan_command_latches() -> None:
+    s = SafetyMonitor(3, state_timeout=0.1, latch_after=1.0)
+    s.on_state(0.0, np.zeros(3), np.zeros(3))
+    assert not s.on_state(0.05, np.array([0.0, np.nan, 0.0]), np.zeros(3))
+    assert s.dropped == 1 and s.check(0.06).ok  # the last valid state is 0.06 s old
+    assert s.check(0.11).mode == "gap"  # NaN samples do not refresh the state
+    s.on_state(0.12, np.zeros(3), np.zeros(3))
+    st = s.check(0.12)
+    assert st.ok
+    assert np.array_equal(s.filter(st, np.array([np.nan, 0.0, 0.0])), np.zeros(3))
+    assert s.fault == "non-finite pressure command" and s.check(0.13).mode == "fault"
 
 
 def test_velocity_estimator() -> None:
