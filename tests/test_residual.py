@@ -1,0 +1,201 @@
+"""The residual analysis (sysid/residual.py) and the generic residual-force effect.
+
+Expected values come from the simulator (known noise, known hidden effect), not from the code:
+* effects that are in no library (``tests/novel_effects.py``: quadratic drag of a tip paddle, a
+  bending stiffness growing with a bellow's pressure), hidden in bags made like soft-make-bags
+  makes its own: ``explained`` is false and the term that names the effect ranks first;
+* nothing hidden (the control bags with the true baseline): ``explained`` is true;
+* a hidden library effect: ``explained`` is false without it and true once it is in the model
+  (true parameters, a CI-sized subset; ``benchmarks/bench_residual.py`` runs every pair).
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "src" / "soft_model"))
+sys.path.insert(0, str(REPO / "tests"))
+BAGS = REPO / "bags"
+
+
+def _exps(paths: list[Path]) -> list:
+    from soft_model.core.identify import Experiment
+    from soft_model.tools.bagio import read_experiment
+
+    return [Experiment.from_data(read_experiment(p), name=p.name) for p in paths]
+
+
+def _model(desc, effects):  # type: ignore[no-untyped-def]
+    from soft_model.core.identify import coarse_model
+    from soft_model.core.model import build_model
+
+    return coarse_model(build_model(desc, effects), 6)
+
+
+# ----------------------------------------------------------------------------------------------
+# the term vocabulary and the effect
+# ----------------------------------------------------------------------------------------------
+
+
+def test_unknown_term_is_one_line_listing_the_valid_forms() -> None:
+    from soft_model.core.description import trunk_description
+    from soft_model.core.effects.residual_force import parse_term
+
+    desc = trunk_description()
+    with pytest.raises(ValueError) as exc:
+        parse_term("link1_curvature_x: qd^2", desc)
+    msg = str(exc.value)
+    assert "\n" not in msg and "qd^2" in msg
+    for form in ("1", "t", "q^3", "abs(q)*q", "qd*abs(qd)", "qd^3", "sign(qd)", "p1..p3", "dp1/dt..dp3/dt",
+                 "q*p1..q*p3"):
+        assert form in msg, form
+    with pytest.raises(ValueError, match="unknown joint"):
+        parse_term("link2_curvature_x: q", desc)
+    with pytest.raises(ValueError, match="bellow 4 does not exist"):
+        parse_term("link1_elongation: p4", desc)
+    assert parse_term(" link1_elongation :  q * abs(q) ", desc).name == "abs(q)*q"
+
+
+def test_residual_force_jacobians_against_finite_differences() -> None:
+    """K, D, d force/dp and d force/dz of every term form against central differences of force."""
+    from soft_model.core.description import trunk_description
+    from soft_model.core.effects.base import EvalContext
+    from soft_model.core.effects.residual_force import ResidualForce, vocabulary
+
+    desc = trunk_description()
+    rng = np.random.default_rng(3)
+    terms = [
+        {"joint": desc.joint_names()[i % 3], "term": f, "coefficient": float(rng.normal())}
+        for i, f in enumerate(vocabulary(3))
+    ]
+    eff = ResidualForce.from_params(desc, {"terms": terms})
+    assert eff.n_states() == 3  # dp1/dt, dp2/dt, dp3/dt
+    q, qd = rng.normal(size=3), rng.normal(size=3)
+    p = rng.normal(size=3) * 1e4
+    z = p - rng.normal(size=3) * 50.0
+
+    def f(q_: np.ndarray, qd_: np.ndarray, p_: np.ndarray, z_: np.ndarray) -> np.ndarray:
+        return eff.force(EvalContext(None, None, 0.7, q_, qd_, p_, p_, z_))
+
+    ctx = EvalContext(None, None, 0.7, q, qd, p, p, z)
+    K, D = eff.force_jacobians(ctx)
+    G = eff.input_jacobian(ctx)
+    Fz = eff.force_state_jacobian(ctx)
+    for j in range(3):
+        e = np.eye(3)[j]
+        h = 1e-6
+        assert np.allclose(-(f(q + h * e, qd, p, z) - f(q - h * e, qd, p, z)) / (2 * h), K[:, j], rtol=1e-5, atol=1e-6)
+        assert np.allclose(-(f(q, qd + h * e, p, z) - f(q, qd - h * e, p, z)) / (2 * h), D[:, j], rtol=1e-5, atol=1e-6)
+        hp = 1e-2
+        assert np.allclose((f(q, qd, p + hp * e, z) - f(q, qd, p - hp * e, z)) / (2 * hp), G[:, j], rtol=1e-5, atol=1e-6)
+        assert np.allclose((f(q, qd, p, z + hp * e) - f(q, qd, p, z - hp * e)) / (2 * hp), Fz[:, j], rtol=1e-5, atol=1e-6)
+    # the force is linear in the coefficients: doubling them doubles the force
+    eff2 = eff.with_theta(2.0 * eff.theta())
+    assert np.allclose(eff2.force(ctx), 2.0 * eff.force(ctx))
+    # the parameters round-trip through the model file layout
+    again = ResidualForce.from_params(desc, eff.to_params())
+    assert np.array_equal(again.theta(), eff.theta()) and again.theta_names() == eff.theta_names()
+    with pytest.raises(ValueError, match=r"residual_force.terms\[0\]"):
+        ResidualForce.from_params(desc, {"terms": [{"joint": "link1_elongation", "term": "q^4"}]})
+
+
+# ----------------------------------------------------------------------------------------------
+# noise and the test statistic
+# ----------------------------------------------------------------------------------------------
+
+
+def test_noise_rms_recovers_the_simulated_noise() -> None:
+    """Smooth motion with rests plus white noise of known std: the estimate is within 5 %."""
+    from soft_model.sysid.residual import noise_rms
+
+    rng = np.random.default_rng(0)
+    t = np.arange(3000) / 100.0
+    smooth = np.where(t < 10, 0.0, 3.0 * np.sin(0.8 * t) + np.sin(3.0 * t))
+    sig = np.array([0.001, 0.2])
+    q = np.stack([0.01 * smooth, smooth], axis=1) + rng.normal(size=(3000, 2)) * sig
+    est = noise_rms(t, q)
+    assert np.all(np.abs(est / sig - 1.0) < 0.05), est
+
+
+def test_ljung_box_of_white_and_coloured_residuals() -> None:
+    """White noise: Q is a chi-square draw (p not small); an AR(1) residual or an offset: p ~ 0."""
+    from scipy import stats
+
+    from soft_model.sysid.residual import ljung_box
+
+    rng = np.random.default_rng(1)
+    w = rng.normal(size=5000)
+    q, dof = ljung_box(w, 20)
+    assert stats.chi2.sf(q, dof) > 0.01
+    ar = np.zeros(5000)
+    for i in range(1, 5000):
+        ar[i] = 0.5 * ar[i - 1] + w[i]
+    assert stats.chi2.sf(*ljung_box(ar, 20)) < 1e-10
+    assert stats.chi2.sf(*ljung_box(w + 0.5, 20)) < 1e-10  # uncentred: an offset is structure
+
+
+# ----------------------------------------------------------------------------------------------
+# effects that are in no library
+# ----------------------------------------------------------------------------------------------
+
+
+@functools.cache
+def _novel_exps(name: str) -> list:
+    from novel_effects import simulate_novel
+
+    from soft_model.core.identify import Experiment
+
+    out = []
+    for kind in ("train", "val"):
+        d = simulate_novel(name, kind)
+        out.append(Experiment(f"{name}_{kind}", d["t"], d["U_meas"], d["t"], d["q_meas"]))
+    return out
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("name", ["paddle_drag", "pressure_stiffening"])
+def test_effect_in_no_library_is_unexplained_and_its_term_ranks_first(name: str) -> None:
+    from novel_effects import NOVEL
+
+    from soft_model.sysid.residual import analyze_residual
+    from soft_model.tools.make_bags import BASELINE_PARAMS, sim_description
+
+    train, test = _novel_exps(name)
+    res = analyze_residual(_model(sim_description("none"), BASELINE_PARAMS), [train], [test])
+    table = "; ".join(f"{t.label} {100 * t.error_reduction:.0f}%" for t in res.terms)
+    print(f"{name}: explained {res.explained}; {table}")
+    assert not res.explained, res.tests
+    assert res.terms and res.terms[0].label in NOVEL[name][3], table
+    assert res.terms[0].error_reduction > 0.2, table
+
+
+@pytest.mark.timeout(300)
+def test_nothing_hidden_is_explained() -> None:
+    from soft_model.sysid.residual import analyze_residual
+    from soft_model.tools.make_bags import BASELINE_PARAMS, sim_description
+
+    train, test = _exps([BAGS / "none_train", BAGS / "none_val"])
+    res = analyze_residual(_model(sim_description("none"), BASELINE_PARAMS), [train], [test])
+    assert res.explained, res.tests
+    for j in res.tests:  # the bags' noise: 0.001 elongation, 0.2 1/m curvature (make_bags.NOISE)
+        assert abs(j.noise_rms / (0.001 if "elongation" in j.joint else 0.2) - 1.0) < 0.12, j
+
+
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("effect", ["viscoelastic_creep", "sensor_bias"])
+def test_library_effect_unexplained_without_it_explained_with_it(effect: str) -> None:
+    from soft_model.sysid.residual import analyze_residual
+    from soft_model.tools.make_bags import BASELINE_PARAMS, sim_description, true_effects
+
+    train, test = _exps([BAGS / f"{effect}_train", BAGS / f"{effect}_val"])
+    desc = sim_description(effect)
+    without = analyze_residual(_model(desc, BASELINE_PARAMS), [train], [test])
+    with_it = analyze_residual(_model(desc, true_effects(effect)), [train], [test])
+    assert not without.explained, without.tests
+    assert with_it.explained, with_it.tests
