@@ -119,8 +119,8 @@ NOVEL: dict[str, tuple[type[EffectBase], dict[str, Any], str, tuple[str, ...]]] 
     # name: (class, true parameters, what it does, the terms that name it)
     "paddle_drag": (
         PaddleDrag,
-        {"c": 40.0},
-        "quadratic drag of a tip paddle in water (c = 0.5 rho C_d A = 40 N s^2/m^2)",
+        {"c": 10.0},
+        "quadratic drag of a cruciform tip paddle in water (c = 0.5 rho C_d A = 10 N s^2/m^2 per plate)",
         ("link1_curvature_x: qd*abs(qd)", "link1_curvature_y: qd*abs(qd)"),
     ),
     "pressure_stiffening": (
@@ -152,9 +152,9 @@ def registered(name: str) -> Any:
 def simulate_novel(name: str, kind: str, duration: float = 20.0, seed: int = 0) -> dict[str, Any]:
     """Like ``make_bags.simulate_truth``: baseline + the novel effect on programme ``kind``
     ("train" or "val", the standard design), with the bags' measurement noise."""
-    from soft_model.core.identify import static_q, tip_positions
     from soft_model.core.integrate import TimeSettings, simulate
     from soft_model.core.model import build_model
+    from soft_model.sysid.simulation import static_q, tip_positions
     from soft_model.tools.make_bags import BASELINE_PARAMS, NOISE, programme, sim_description
 
     desc = sim_description("none")

@@ -56,6 +56,12 @@ def _params(desc: RobotDescription) -> dict[str, dict]:
             "mu": [[1e-3, 1e-6, 2e-6], [2e-3, 1e-6, 1e-6]][:n],
             "slip": [[1e-3, 0.1, 0.2], [2e-3, 0.1, 0.1]][:n],
         },
+        "residual_force": {
+            "terms": [
+                {"joint": "link1_curvature_x", "term": "qd*abs(qd)", "coefficient": -2e-9},
+                {"joint": "link1_elongation", "term": "q*p2", "coefficient": -1e-6},
+            ]
+        },
     }
 
 

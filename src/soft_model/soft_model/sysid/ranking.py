@@ -132,12 +132,13 @@ class RankSettings:
 
 
 def candidate_names(model: Any, registry: Mapping[str, Any] | None = None) -> list[str]:
-    """Every registry effect the model lacks (effects it would replace count as lacking too)."""
+    """Every registry effect the model lacks (effects it would replace count as lacking too), but not
+    the generic ones that are no physical candidate (``candidate = False``: ``residual_force``)."""
     from soft_model.core.effects import REGISTRY
 
     reg = registry or REGISTRY
     have = set(model_effects(model))
-    return [n for n in reg if n not in have]
+    return [n for n in reg if n not in have and getattr(reg[n], "candidate", True)]
 
 
 @dataclass(frozen=True)

@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 from scipy.signal import savgol_filter
+from threadpoolctl import threadpool_limits
 
 from soft_model.core.effects.residual_force import Term, make_term, term_value, vocabulary
 from soft_model.core.integrate import TimeSettings, simulate
@@ -83,7 +84,7 @@ class ResidualSettings:
     n_propose: int = 4
     max_terms: int = 6
     window_s: float = 0.12
-    max_rows: int = 3000
+    max_rows: int = 2000
     jac_hz: float = 25.0
     f_s: float = 100.0
 
@@ -326,12 +327,14 @@ def _static_q(model: SoftModel, u0: np.ndarray) -> np.ndarray:
 
 
 def trajectory(model: SoftModel, exp: Any, f_s: float = 100.0) -> Trajectory:
-    """Simulate ``model`` on ``exp`` (t, q, t_u, U, name) as soft-sim does: from the smoothed first
-    measured state (velocity too when the bag starts moving; unmeasured joints at statics)."""
-    t = np.asarray(exp.t, dtype=float)
+    """Simulate ``model`` on ``exp`` (an ``Experiment``: t_q, q, t_p, pressures, name) as soft-sim
+    does: from the smoothed first measured state (velocity too when the bag starts moving;
+    unmeasured joints at statics)."""
+    t = np.asarray(exp.t_q, dtype=float)
     qm = np.asarray(exp.q, dtype=float)
+    t_p, P = np.asarray(exp.t_p, dtype=float), np.asarray(exp.pressures, dtype=float)
     nb = model.n_bellows
-    u = np.stack([np.interp(t, exp.t_u, exp.U[:, b]) for b in range(nb)], axis=1)
+    u = np.stack([np.interp(t, t_p, P[:, b]) for b in range(nb)], axis=1)
     meas = np.isfinite(qm).sum(axis=0) >= 3
     dur = float(t[-1] - t[0])
     qs = savgol(t, qm, min(0.05, dur / 10))
@@ -343,7 +346,7 @@ def trajectory(model: SoftModel, exp: Any, f_s: float = 100.0) -> Trajectory:
         qd0 = np.zeros(model.nq)
     rate = 1.0 / max(float(np.median(np.diff(t))), 1e-6)
     x0 = model.initial_state(q0, qd0, u[0])
-    res = simulate(model, exp.t_u - t[0], exp.U, x0, t - t[0], TimeSettings(f_s=max(f_s, min(rate, 1000.0))))
+    res = simulate(model, t_p - t[0], P, x0, t - t[0], TimeSettings(f_s=max(f_s, min(rate, 1000.0))))
     x = np.asarray(res.x, dtype=float)
     y = np.asarray(output(model, x[:, : model.nq]), dtype=float)
     p = _chamber_pressures(model, t - t[0], x, u)
@@ -744,11 +747,19 @@ def analyze_residual(
 
     Args:
         model: the fitted model (its parameters are held).
-        train, test: experiments (``t``, ``q``, ``t_u``, ``U``, ``name``): coefficients are fitted
+        train, test: ``Experiment`` lists (``t_q``, ``q``, ``t_p``, ``pressures``): coefficients are fitted
             on ``train``, scored on ``test``; the noise test uses both.
         settings: :class:`ResidualSettings`.
         progress: progress(message, fraction).
     """
+    # small dense matrices: a multi-threaded BLAS only adds overhead (25x slower on a loaded machine)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _analyze(model, train, test, settings, progress)
+
+
+def _analyze(
+    model: SoftModel, train: Sequence[Any], test: Sequence[Any], settings: ResidualSettings, progress: ProgressFn
+) -> ResidualResult:
     t0 = time.perf_counter()
     names = model.description.joint_names()
     progress("residual: simulating", 0.0)

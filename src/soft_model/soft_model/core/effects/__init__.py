@@ -15,6 +15,7 @@ from .linear_elasticity import LinearElasticity
 from .pneumatic_actuation import PneumaticActuation
 from .radial_asymmetry import RadialAsymmetry
 from .rayleigh_damping import RayleighDamping
+from .residual_force import ResidualForce
 from .sensor_bias import SensorBias
 from .sensor_misalignment import SensorMisalignment
 from .tip_payload import DeclaredPayload, TipPayload
@@ -33,6 +34,7 @@ REGISTRY: dict[str, type[EffectBase]] = {
     "sensor_bias": SensorBias,
     "sensor_misalignment": SensorMisalignment,
     "coulomb_friction": CoulombFriction,
+    "residual_force": ResidualForce,
 }
 
 BASELINE: tuple[str, ...] = ("gravity", "linear_elasticity", "rayleigh_damping", "pneumatic_actuation")

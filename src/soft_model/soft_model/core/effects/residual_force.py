@@ -223,6 +223,7 @@ class ResidualForce(EffectBase):
     name: ClassVar[str] = "residual_force"
     theta_fields: ClassVar[tuple[str, ...]] = ("coefficient",)
     linear_fields: ClassVar[tuple[str, ...]] = ("coefficient",)
+    candidate: ClassVar[bool] = False  # generic: never a candidate of the ranking
 
     terms: tuple[Term, ...] = ()
     coefficient: np.ndarray = None  # type: ignore[assignment]
