@@ -51,8 +51,18 @@ def test_unknown_term_is_one_line_listing_the_valid_forms() -> None:
         parse_term("link1_curvature_x: qd^2", desc)
     msg = str(exc.value)
     assert "\n" not in msg and "qd^2" in msg
-    for form in ("1", "t", "q^3", "abs(q)*q", "qd*abs(qd)", "qd^3", "sign(qd)", "p1..p3", "dp1/dt..dp3/dt",
-                 "q*p1..q*p3"):
+    for form in (
+        "1",
+        "t",
+        "q^3",
+        "abs(q)*q",
+        "qd*abs(qd)",
+        "qd^3",
+        "sign(qd)",
+        "p1..p3",
+        "dp1/dt..dp3/dt",
+        "q*p1..q*p3",
+    ):
         assert form in msg, form
     with pytest.raises(ValueError, match="unknown joint"):
         parse_term("link2_curvature_x: q", desc)
@@ -89,11 +99,19 @@ def test_residual_force_jacobians_against_finite_differences() -> None:
     for j in range(3):
         e = np.eye(3)[j]
         h = 1e-6
-        assert np.allclose(-(f(q + h * e, qd, p, z) - f(q - h * e, qd, p, z)) / (2 * h), K[:, j], rtol=1e-5, atol=1e-6)
-        assert np.allclose(-(f(q, qd + h * e, p, z) - f(q, qd - h * e, p, z)) / (2 * h), D[:, j], rtol=1e-5, atol=1e-6)
+        assert np.allclose(
+            -(f(q + h * e, qd, p, z) - f(q - h * e, qd, p, z)) / (2 * h), K[:, j], rtol=1e-5, atol=1e-6
+        )
+        assert np.allclose(
+            -(f(q, qd + h * e, p, z) - f(q, qd - h * e, p, z)) / (2 * h), D[:, j], rtol=1e-5, atol=1e-6
+        )
         hp = 1e-2
-        assert np.allclose((f(q, qd, p + hp * e, z) - f(q, qd, p - hp * e, z)) / (2 * hp), G[:, j], rtol=1e-5, atol=1e-6)
-        assert np.allclose((f(q, qd, p, z + hp * e) - f(q, qd, p, z - hp * e)) / (2 * hp), Fz[:, j], rtol=1e-5, atol=1e-6)
+        assert np.allclose(
+            (f(q, qd, p + hp * e, z) - f(q, qd, p - hp * e, z)) / (2 * hp), G[:, j], rtol=1e-5, atol=1e-6
+        )
+        assert np.allclose(
+            (f(q, qd, p, z + hp * e) - f(q, qd, p, z - hp * e)) / (2 * hp), Fz[:, j], rtol=1e-5, atol=1e-6
+        )
     # the force is linear in the coefficients: doubling them doubles the force
     eff2 = eff.with_theta(2.0 * eff.theta())
     assert np.allclose(eff2.force(ctx), 2.0 * eff.force(ctx))
@@ -147,7 +165,6 @@ def test_ljung_box_of_white_and_coloured_residuals() -> None:
 @functools.cache
 def _novel_exps(name: str) -> list:
     from novel_effects import simulate_novel
-
     from soft_model.sysid.experiment import Experiment
 
     out = []
@@ -173,8 +190,12 @@ def _fitted_baseline(name: str):  # type: ignore[no-untyped-def]
 # what names each effect: the law itself; for the drag also the cubic damping, which the held-out
 # data of these bags do not tell from the square law (both dissipative, growing faster than linearly)
 NAMES = {
-    "paddle_drag": ("link1_curvature_x: qd*abs(qd)", "link1_curvature_y: qd*abs(qd)",
-                    "link1_curvature_x: qd^3", "link1_curvature_y: qd^3"),
+    "paddle_drag": (
+        "link1_curvature_x: qd*abs(qd)",
+        "link1_curvature_y: qd*abs(qd)",
+        "link1_curvature_x: qd^3",
+        "link1_curvature_y: qd^3",
+    ),
     "pressure_stiffening": ("link1_curvature_x: q*p1", "link1_curvature_y: q*p1"),
 }
 

@@ -483,8 +483,9 @@ def equation_error_rows(model: SoftModel, trajs: Sequence[Trajectory], settings:
     return _Rows(f, R, *(np.concatenate(parts[k]) for k in ("q", "qd", "p", "dpdt", "t")))
 
 
-def _features(terms: Sequence[Term], q: np.ndarray, qd: np.ndarray, p: np.ndarray, t: np.ndarray,
-              dpdt: np.ndarray) -> np.ndarray:
+def _features(
+    terms: Sequence[Term], q: np.ndarray, qd: np.ndarray, p: np.ndarray, t: np.ndarray, dpdt: np.ndarray
+) -> np.ndarray:
     """(n, len(terms)) term values on their joints' columns."""
     return np.stack([term_value(tm, q[:, tm.index], qd[:, tm.index], p, t, dpdt) for tm in terms], axis=1)
 
@@ -525,7 +526,11 @@ def propose_terms(model: SoftModel, rows: _Rows, joints: Sequence[int], n_propos
             r = b - Q @ (Q.T @ b)
             Cp = cols - Q @ (Q.T @ cols)
             nn = np.einsum("ij,ij->j", Cp, Cp)
-            gain = np.where(nn > 1e-12 * max(1.0, float(nn.max(initial=0.0))), (Cp.T @ r) ** 2 / np.maximum(nn, 1e-300), 0.0)
+            gain = np.where(
+                nn > 1e-12 * max(1.0, float(nn.max(initial=0.0))),
+                (Cp.T @ r) ** 2 / np.maximum(nn, 1e-300),
+                0.0,
+            )
             gain[chosen] = 0.0
             k = int(np.argmax(gain))
             if gain[k] <= 1e-9 * float(r @ r):
@@ -634,8 +639,13 @@ def _nrmse(e: Sequence[np.ndarray], scales: np.ndarray, meas: np.ndarray) -> flo
     return float(np.mean(vals)) if vals else float("nan")
 
 
-def _stack(trajs: Sequence[Trajectory], S: Sequence[np.ndarray], cols: Sequence[int], scales: np.ndarray,
-           meas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _stack(
+    trajs: Sequence[Trajectory],
+    S: Sequence[np.ndarray],
+    cols: Sequence[int],
+    scales: np.ndarray,
+    meas: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """(A (N, len(cols)), r (N,)): normalized sensitivities and residuals of the measured samples."""
     A, r = [], []
     for tr, s in zip(trajs, S, strict=True):
@@ -673,7 +683,10 @@ def score_terms(
         nrm = np.linalg.norm(A, axis=0)
         nrm = np.where(nrm > 0, nrm, 1.0)
         coef = np.linalg.lstsq(A / nrm, r, rcond=1e-10)[0] / nrm
-        pred = [tr.residual - np.einsum("tjk,k->tj", s[:, :, cols], coef) for tr, s in zip(test, S_te, strict=True)]
+        pred = [
+            tr.residual - np.einsum("tjk,k->tj", s[:, :, cols], coef)
+            for tr, s in zip(test, S_te, strict=True)
+        ]
         return _nrmse(pred, scales, meas), coef
 
     ref = min(nr0, heldout(list(range(P)))[0]) if P else nr0
@@ -682,7 +695,9 @@ def score_terms(
         nr1, coef = heldout(list(range(P)) + [P + k])
         red = 1.0 - nr1 / ref if ref > 0 else 0.0
         if red > 0:
-            out.append(ResidualTerm(tm.joint, tm.name, float(coef[-1]), red, nr1, reading(tm, float(coef[-1]))))
+            out.append(
+                ResidualTerm(tm.joint, tm.name, float(coef[-1]), red, nr1, reading(tm, float(coef[-1])))
+            )
     out.sort(key=lambda r: -r.error_reduction)
     return out, nr0
 
@@ -703,18 +718,24 @@ def reading(term: Term, coefficient: float) -> str:
         "qd": "an extra viscous damping" if neg else "a negative damping (the model dissipates too much)",
         "q^2": "a force even in the deformation: stiffer on one side than on the other",
         "q^3": "a stiffness that grows with the square of the deformation (hardening spring)"
-        if neg else "a stiffness that falls with the deformation (softening spring)",
+        if neg
+        else "a stiffness that falls with the deformation (softening spring)",
         "abs(q)*q": "a stiffness that grows in proportion to |q| (progressive hardening)"
-        if neg else "a stiffness that falls in proportion to |q| (progressive softening)",
+        if neg
+        else "a stiffness that falls in proportion to |q| (progressive softening)",
         "qd*abs(qd)": "a dissipation that grows with the square of the speed, like fluid drag"
-        if neg else "a force along the motion growing with the square of the speed (the model overdamps fast motion)",
+        if neg
+        else "a force along the motion growing with the speed squared (the model overdamps fast motion)",
         "qd^3": "a damping that grows with the square of the speed (cubic damping)"
-        if neg else "less damping at high speed than the model has",
+        if neg
+        else "less damping at high speed than the model has",
         "sign(qd)": "a force of constant size opposing the motion, like dry (Coulomb) friction"
-        if neg else "a force of constant size along the motion (the model has too much friction)",
+        if neg
+        else "a force of constant size along the motion (the model has too much friction)",
         "q*qd": "a damping that changes sign with the deformation (asymmetric damping)",
         "q^2*qd": "a damping that grows with the square of the deformation"
-        if neg else "a damping that falls with the deformation",
+        if neg
+        else "a damping that falls with the deformation",
         "p": f"a force proportional to bellow {k}'s pressure: the actuation gain of bellow {k} on this "
         "joint is off (or a cross-coupling)",
         "dp": f"a force proportional to the rate of bellow {k}'s pressure: actuator or flow dynamics "
@@ -758,7 +779,11 @@ def analyze_residual(
 
 
 def _analyze(
-    model: SoftModel, train: Sequence[Any], test: Sequence[Any], settings: ResidualSettings, progress: ProgressFn
+    model: SoftModel,
+    train: Sequence[Any],
+    test: Sequence[Any],
+    settings: ResidualSettings,
+    progress: ProgressFn,
 ) -> ResidualResult:
     t0 = time.perf_counter()
     names = model.description.joint_names()

@@ -28,5 +28,6 @@ def test_candidates_are_the_effects_the_model_lacks(trunk_model) -> None:  # typ
     from soft_model.core.effects import REGISTRY
 
     names = candidate_names(trunk_model)
-    assert set(names) == set(REGISTRY) - set(trunk_model.effects) - {"residual_force"}  # generic, no candidate
+    # residual_force is generic: never a candidate
+    assert set(names) == set(REGISTRY) - set(trunk_model.effects) - {"residual_force"}
     assert "hyperelastic_stiffening" in names and "linear_elasticity" not in names

@@ -47,12 +47,26 @@ V_EPS = {"elongation": 1e-3, "curvature_x": 0.2, "curvature_y": 0.2}
 """Default smoothing velocity of ``sign(qd)`` per joint kind [1/s, 1/(m s)]."""
 
 FORMS: tuple[str, ...] = (
-    "1", "t", "q", "qd", "q^2", "q^3", "abs(q)*q", "qd*abs(qd)", "qd^3", "sign(qd)", "q*qd", "q^2*qd",
+    "1",
+    "t",
+    "q",
+    "qd",
+    "q^2",
+    "q^3",
+    "abs(q)*q",
+    "qd*abs(qd)",
+    "qd^3",
+    "sign(qd)",
+    "q*qd",
+    "q^2*qd",
 )
 """The term forms that involve no pressure; ``p<k>``, ``dp<k>/dt``, ``q*p<k>`` come per bellow."""
 
-_PRESSURE_FORMS = (("p", re.compile(r"^p(\d+)$")), ("dp", re.compile(r"^dp(\d+)/dt$")),
-                   ("qp", re.compile(r"^q\*p(\d+)$")))
+_PRESSURE_FORMS = (
+    ("p", re.compile(r"^p(\d+)$")),
+    ("dp", re.compile(r"^dp(\d+)/dt$")),
+    ("qp", re.compile(r"^q\*p(\d+)$")),
+)
 
 
 def vocabulary(n_bellows: int) -> list[str]:
@@ -67,7 +81,7 @@ def vocabulary(n_bellows: int) -> list[str]:
 
 def _valid_forms_text(n_bellows: int) -> str:
     n = max(1, n_bellows)
-    tail = "p1..p{0}, dp1/dt..dp{0}/dt, q*p1..q*p{0}".format(n)
+    tail = f"p1..p{n}, dp1/dt..dp{n}/dt, q*p1..q*p{n}"
     return ", ".join(FORMS) + ", " + tail
 
 
@@ -242,12 +256,16 @@ class ResidualForce(EffectBase):
         check_keys(cls.name, params, ("terms",))
         raw = params["terms"]
         if not isinstance(raw, Sequence) or isinstance(raw, (str, bytes)):
-            raise ValueError(f"{cls.name}.terms: got {raw!r}, expected a list of {{joint, term, coefficient}}")
+            raise ValueError(
+                f"{cls.name}.terms: got {raw!r}, expected a list of {{joint, term, coefficient}}"
+            )
         terms, coef = [], []
         for i, item in enumerate(raw):
             key = f"terms[{i}]"
             if not isinstance(item, Mapping):
-                raise ValueError(f"{cls.name}.{key}: got {item!r}, expected a mapping {{joint, term, coefficient}}")
+                raise ValueError(
+                    f"{cls.name}.{key}: got {item!r}, expected a mapping {{joint, term, coefficient}}"
+                )
             check_keys(f"{cls.name}.{key}", item, ("joint", "term"), ("coefficient", "v_eps"))
             try:
                 tm = make_term(desc, str(item["joint"]), str(item["term"]), item.get("v_eps"))
