@@ -344,6 +344,38 @@ def _set_realtime(priority: int, node: Any) -> None:
         node.get_logger().warning(f"--rt-priority {priority}: not permitted ({exc}); normal priority")
 
 
+def schedule_offset_ns(stamp_ns: int, begin_ns: int, rate: float) -> int:
+    """When the player sends a message: ``(stamp - begin) / rate`` after its start [ns] (integer).
+
+    The player's whole timing contract: the bag's relative timing, scaled by ``1 / rate``, from the
+    ``--start`` point. What the machine then adds (sleep overshoot, scheduler stalls) is measured by
+    ``benchmarks/bench_replay.py``.
+    """
+    return (int(stamp_ns) - int(begin_ns)) * 1_000_000 // int(round(rate * 1_000_000))
+
+
+@dataclass
+class PlayReport:
+    """What the player did, message by message (``soft-bag play --report FILE`` writes it as JSON).
+
+    Attributes:
+        topics, stamps_ns: topic (as published, after remapping) and bag time [ns] of each message.
+        due_ns: its scheduled offset from the start of the playback [ns] (:func:`schedule_offset_ns`).
+        sent_ns: when it was handed to DDS, offset from the start [ns] (wall clock: for benchmarks).
+        clock_ns: every /clock value published [ns].
+    """
+
+    topics: list[str] = field(default_factory=list)
+    stamps_ns: list[int] = field(default_factory=list)
+    due_ns: list[int] = field(default_factory=list)
+    sent_ns: list[int] = field(default_factory=list)
+    clock_ns: list[int] = field(default_factory=list)
+
+    def write(self, path: Path) -> None:
+        """JSON with the lists above."""
+        path.write_text(json.dumps(self.__dict__))
+
+
 def _play(args: argparse.Namespace) -> int:
     """Publish the bag's messages with their original timing; returns the exit status."""
     import rclpy
@@ -395,11 +427,14 @@ def _play(args: argparse.Namespace) -> int:
         _set_realtime(args.rt_priority, node)
     clock_period = int(1e9 / args.clock) if args.clock > 0 else 0
     published = 0
+    report = PlayReport()
 
     from soft_model.conversions import fill_clock
 
     def publish_clock(bag_ns: int) -> None:
         clock_pub.publish(fill_clock(Clock(), int(bag_ns)))
+        if args.report:
+            report.clock_ns.append(int(bag_ns))
 
     try:
         while True:
@@ -420,11 +455,13 @@ def _play(args: argparse.Namespace) -> int:
             wall0 = time.monotonic_ns()
             next_clock = wall0
             for c, ts, data in msgs:
-                target = wall0 + int((ts - t_begin) / args.rate)
+                due = schedule_offset_ns(ts, t_begin, args.rate)
+                target = wall0 + due
                 while clock_pub is not None and next_clock < target:
                     msgs.fill(next_clock)
                     _sleep_until(next_clock)
-                    publish_clock(t_begin + int((time.monotonic_ns() - wall0) * args.rate))
+                    # the scheduled bag time of this tick (not the wall clock's): /clock never runs back
+                    publish_clock(t_begin + int((next_clock - wall0) * args.rate))
                     next_clock += clock_period
                 msgs.fill(target)
                 _sleep_until(target)
@@ -432,6 +469,11 @@ def _play(args: argparse.Namespace) -> int:
                     raise ExternalShutdownException()
                 pubs[c.id].publish(bytes(data))
                 published += 1
+                if args.report:
+                    report.sent_ns.append(time.monotonic_ns() - wall0)
+                    report.topics.append(remap.get(c.topic, c.topic))
+                    report.stamps_ns.append(int(ts))
+                    report.due_ns.append(due)
                 if clock_pub is not None and time.monotonic_ns() >= next_clock:
                     publish_clock(ts)
                     next_clock += clock_period
@@ -445,6 +487,8 @@ def _play(args: argparse.Namespace) -> int:
         reader.close()
         node.destroy_node()
         rclpy.try_shutdown()
+        if args.report:
+            report.write(Path(args.report))
         print(f"soft-bag: played {published} messages", file=sys.stderr, flush=True)
     return 0
 
@@ -704,6 +748,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     pl.add_argument(
         "--linger", type=float, default=0.3, help="keep publishers alive after the last message [s]"
+    )
+    pl.add_argument(
+        "--report", metavar="FILE", help="write what was played (topic, bag time, due/sent offsets) as JSON"
     )
     pl.add_argument(
         "--rt-priority",
