@@ -30,18 +30,23 @@ rclpy.init(); node = rclpy.create_node("probe")
 truth = {r: [] for r in ("r1", "r2")}
 frames = set()
 for r in truth:
-    node.create_subscription(JointState, f"/{r}/sim/joint_states", lambda m, r=r: truth[r].append(list(m.position)), 50)
-node.create_subscription(TFMessage, "/tf", lambda m: frames.update(t.child_frame_id for t in m.transforms), 50)
+    node.create_subscription(
+        JointState, f"/{r}/sim/joint_states", lambda m, r=r: truth[r].append(list(m.position)), 50)
+node.create_subscription(
+    TFMessage, "/tf", lambda m: frames.update(t.child_frame_id for t in m.transforms), 50)
 t_end = time.monotonic() + float(sys.argv[2])
 while time.monotonic() < t_end:
     rclpy.spin_once(node, timeout_sec=0.05)
 graph = {}
 for r in truth:
     for t in ("pressure/command", "joint_states", "robot_description", "bellow1/pressure", "imu/data"):
-        graph[f"/{r}/{t}"] = sorted(f"{i.node_namespace}/{i.node_name}" for i in node.get_publishers_info_by_topic(f"/{r}/{t}"))
-root = {t: len(node.get_publishers_info_by_topic(t)) for t in ("/joint_states", "/pressure/command", "/robot_description")}
-open(sys.argv[1], "w").write(json.dumps({"truth": {r: v[-20:] for r, v in truth.items()}, "n": {r: len(v) for r, v in truth.items()},
-                                          "frames": sorted(frames), "graph": graph, "root": root}))
+        infos = node.get_publishers_info_by_topic(f"/{r}/{t}")
+        graph[f"/{r}/{t}"] = sorted(f"{i.node_namespace}/{i.node_name}" for i in infos)
+root_topics = ("/joint_states", "/pressure/command", "/robot_description")
+root = {t: len(node.get_publishers_info_by_topic(t)) for t in root_topics}
+res = {"truth": {r: v[-20:] for r, v in truth.items()}, "n": {r: len(v) for r, v in truth.items()},
+       "frames": sorted(frames), "graph": graph, "root": root}
+open(sys.argv[1], "w").write(json.dumps(res))
 rclpy.try_shutdown()
 '''
 
