@@ -228,7 +228,7 @@ def _runnable(graph: Path, tmp_path: Path, extra_params: dict[str, dict]) -> tup
 
 def _run_graph_and_record(
     tmp_path: Path, graph: Path, seconds: float, topics: list[str]
-) -> dict[str, bag_cli.TopicStats]:
+) -> dict[str, bag_cli.TopicStats]:  # the bag stays in tmp_path / "graph_bag"
     """Run the graph with soft-bringup, record ``topics`` for ``seconds`` (recording only what is checked
     keeps the recorder's CPU load off the 2-core machine), SIGINT the bringup (< 5 s)."""
     procs = _dds.Procs(tmp_path, _dds.dds_env(tmp_path))
@@ -275,7 +275,22 @@ def test_sim_graph_runs_at_promised_rates(tmp_path: Path) -> None:
         "/joint_states": 50.0,
         "/model/joint_states": 50.0,
     }
-    info = _run_graph_and_record(tmp_path, graph, 10.0, [*expect, "/robot_description"])
+    info = _run_graph_and_record(
+        tmp_path, graph, 10.0, [*expect, "/robot_description", "/pressure/command", "/pbac/status"]
+    )
+    # the graph controls the robot: set-points not all zero, and no fault latched for the whole run
+    from soft_model.bags import deserialize, read_messages
+
+    msgs = read_messages(tmp_path / "graph_bag").messages
+    cmds = [deserialize(m.data, m.msgtype).data for m in msgs if m.topic == "/pressure/command"]
+    assert cmds and any(abs(float(v)) > 0.0 for c in cmds for v in c), "the controller sent only zeros"
+    levels = [
+        (int.from_bytes(st.level, "little") if isinstance(st.level, bytes) else int(st.level), st.message)
+        for m in msgs
+        if m.topic == "/pbac/status"
+        for st in deserialize(m.data, m.msgtype).status
+    ]
+    assert levels and not [lv for lv in levels if lv[0] == 2], [lv for lv in levels if lv[0] != 0][:5]
     for topic, rate in expect.items():
         assert topic in info, sorted(info)
         assert info[topic].rate_hz >= rate, (topic, info[topic].rate_hz)

@@ -142,6 +142,20 @@ def simulate_and_plot(out: Path) -> None:
 # --------------------------------------------------------------------------------------------
 # 2. the ROS graph, recorded
 # --------------------------------------------------------------------------------------------
+def controller_faults(bag: Path) -> list[str]:
+    """Messages of every ERROR status the controller published (``/pbac/status``) in a bag."""
+    from soft_model.bags import deserialize, read_messages
+
+    out = []
+    for m in read_messages(bag, quiet=True).messages:
+        if m.topic == "/pbac/status":
+            for st in deserialize(m.data, m.msgtype).status:
+                level = int.from_bytes(st.level, "little") if isinstance(st.level, bytes) else int(st.level)
+                if level == 2 and st.message not in out:
+                    out.append(st.message)
+    return out
+
+
 def run_graph(seconds: float) -> Path | None:
     """Start config/graph_sim.yaml, record every topic into bags/, stop both cleanly."""
     stamp = time.strftime("%Y%m%d_%H%M%S")
@@ -173,6 +187,11 @@ def run_graph(seconds: float) -> Path | None:
         print(f"demo: the recorder wrote no bag at {bag}")
         return None
     _run([_exe("soft-bag"), "info", str(bag)], cwd=ROOT)
+    faults = controller_faults(bag)
+    if faults:
+        print(f"demo: the controller faulted during the run ({faults[0]}): the robot was not controlled, "
+              f"so {bag.relative_to(ROOT)} is not a recording of the closed loop; stopping here")
+        return None
     print(f"recorded bag: {bag.relative_to(ROOT)}")
     print(
         "open it with: soft-bag info BAG | soft-bag play BAG | Foxglove Studio (open the .mcap file) | "
@@ -302,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
     if "graph" not in args.skip:
         _banner("2. the simulated ROS graph, recorded into bags/")
         if run_graph(args.graph_seconds) is None:
-            status = 1
+            return 1  # no bag, or the controller faulted: nothing further is worth recommending
     if "diagnose" not in args.skip:
         _banner("3. my model does not match my robot: diagnose, add the missing effect, refit")
         status = diagnose_story(args.out, args.hidden) or status
