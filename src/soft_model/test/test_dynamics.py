@@ -99,7 +99,12 @@ def _christoffel_force(body: Body, ws: Workspace, q: np.ndarray, qd: np.ndarray)
 @pytest.mark.parametrize("scheme", SCHEMES)
 @pytest.mark.parametrize("name", ["trunk", "three"])
 def test_passivity(scheme: str, name: str) -> None:
-    """C + C^T = dM/dt, hence qd^T (dM/dt - 2C) qd = 0, for the discrete M, C of both schemes."""
+    """N = dM/dt - 2C is skew-symmetric (Assumption 3.2), dM/dt from finite differences of M alone.
+
+    dM/dt is taken independently of C: central differences of ``mass_matrix`` along qd. Skew
+    symmetry means w^T N w = 0 for EVERY w (not only w = qd, where it is the power balance), and
+    N + N^T = 0 entrywise; both fail if C's integrand (eq. 3.22) loses or mis-signs a term.
+    """
     desc = DESCS[name]()
     body = Body.from_description(desc, SpatialSettings(5 * desc.n_links, scheme))
     ws = Workspace(body)
@@ -108,11 +113,46 @@ def test_passivity(scheme: str, name: str) -> None:
         q, qd = _random_state(rng, desc.n_links)
         C = coriolis(body, ws, q, qd)
         Md = _mdot_fd(body, ws, q, qd)
-        assert np.abs(C + C.T - Md).max() < 1e-7 * np.abs(Md).max()
-        assert abs(qd @ (Md - 2.0 * C) @ qd) < 1e-8 * (np.abs(qd) @ np.abs(Md) @ np.abs(qd))
-        # with the exact dM/dt = C + C^T of the discrete M the residual is round-off
-        S = C + C.T
-        assert abs(qd @ (S - 2.0 * C) @ qd) < 1e-13 * (np.abs(qd) @ np.abs(C) @ np.abs(qd))
+        N = Md - 2.0 * C
+        assert np.abs(N + N.T).max() < 1e-7 * np.abs(Md).max()
+        for w in (qd, *rng.normal(size=(3, body.nq)) * np.abs(qd)):
+            assert abs(w @ N @ w) < 1e-7 * (np.abs(w) @ np.abs(Md) @ np.abs(w))
+
+
+def test_passivity_along_a_trajectory() -> None:
+    """d/dt (1/2 qd^T M qd) = qd^T (tau - f) along a simulated free motion: the power balance of
+    the simulated dynamics, with dM/dt from M at neighbouring instants of the trajectory (no C)."""
+    desc = _three_link()
+    body = Body.from_description(desc, SpatialSettings(15, "magnus4"))
+    ws = Workspace(body)
+    rng = np.random.default_rng(3)
+    q0, qd0 = _random_state(rng, desc.n_links, kmax=20.0)
+    qd0 *= 0.2
+    # integrate the unforced, undamped arm without gravity (M qdd + C qd = 0) by RK4 for a few steps
+    def acc(q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        M = mass_matrix(body, ws, q)
+        return np.linalg.solve(M, -coriolis(body, ws, q, qd) @ qd)
+
+    h = 2e-5
+    states = [(q0, qd0)]
+    for _ in range(2):
+        q, qd = states[-1]
+        k1q, k1v = qd, acc(q, qd)
+        k2q, k2v = qd + h / 2 * k1v, acc(q + h / 2 * k1q, qd + h / 2 * k1v)
+        k3q, k3v = qd + h / 2 * k2v, acc(q + h / 2 * k2q, qd + h / 2 * k2v)
+        k4q, k4v = qd + h * k3v, acc(q + h * k3q, qd + h * k3v)
+        states.append((q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q), qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)))
+    # kinetic energy is conserved (C qd does no work): dE/dt by central difference ~ 0
+    E = [0.5 * qd @ mass_matrix(body, ws, q) @ qd for q, qd in states]
+    dE = (E[2] - E[0]) / (2 * h)
+    qm, qdm = states[1]
+    Md_traj = (mass_matrix(body, ws, states[2][0]) - mass_matrix(body, ws, states[0][0])) / (2 * h)
+    power_scale = abs(qdm @ Md_traj @ qdm)
+    assert power_scale > 0
+    assert abs(dE) < 1e-5 * power_scale
+    # and the same skew symmetry with the trajectory's dM/dt
+    N = Md_traj - 2.0 * coriolis(body, ws, qm, qdm)
+    assert np.abs(N + N.T).max() < 1e-5 * np.abs(Md_traj).max()
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)
