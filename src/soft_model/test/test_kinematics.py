@@ -164,10 +164,30 @@ def test_example_3_1_through_zero_curvature() -> None:
     vmax = np.abs(eta).max(axis=0)
     # |omega| <= L |kappa_dot| + ... ~ 0.0644 * 175 ~ 11 rad/s; |v| ~ L^2 |kappa_dot| + L |eps_dot| < 0.5 m/s
     assert np.all(vmax < np.array([15.0, 15.0, 15.0, 0.5, 0.5, 0.5]))
-    # continuity: increments scale with dt (no jumps), also across the zero-curvature crossing
+    # continuity: the increments of eta are those of its analytic rate d/dt (J qd) = Jd qd + J qdd
+    # (q_d'' in closed form), also across the zero-curvature crossing: no spike, no kink
+    def qdd_of(t: float) -> np.ndarray:
+        e = math.erf(t)
+        de = 2.0 / math.sqrt(math.pi) * math.exp(-t * t)
+        dde = -2.0 * t * de
+        f = np.array([eps0 * math.sin(w * t), k0 * math.cos(w * t), k0 * math.sin(1.5 * w * t - math.pi / 4)])
+        df = w * np.array(
+            [eps0 * math.cos(w * t), -k0 * math.sin(w * t), 1.5 * k0 * math.cos(1.5 * w * t - math.pi / 4)]
+        )
+        ddf = -(w**2) * np.array([f[0], f[1], 2.25 * f[2]])
+        return dde * f + 2.0 * de * df + e * ddf
+
+    def eta_rate(t: float) -> np.ndarray:
+        q, qd = qd_of(t)
+        return jacobian_dot(body, q, qd, L) @ qd + jacobian(body, q, L) @ qdd_of(t)
+
     dt = np.diff(ts)
-    rate = np.abs(np.diff(eta, axis=0)) / np.maximum(dt, 1e-12)[:, None]
     ok = dt > 1e-9
-    assert rate[ok].max() < 60.0  # bounded acceleration twist (observed ~35)
+    fd = np.diff(eta, axis=0)[ok] / dt[ok][:, None]
+    mid = 0.5 * (ts[:-1] + ts[1:])[ok]
+    exact = np.array([eta_rate(t) for t in mid])
+    scale = np.abs(exact).max(axis=0)
+    # difference quotient vs the rate at the midpoint: error dt^2/24 |d3 eta/dt3| ~ 1e-5 of the range
+    assert np.all(np.abs(fd - exact).max(axis=0) < 1e-3 * scale), np.abs(fd - exact).max(axis=0) / scale
     k = int(np.searchsorted(ts, t_zero))
     assert np.abs(eta[k + 1] - eta[k - 1]).max() < 0.05 * (np.abs(eta).max() + 1e-12)
