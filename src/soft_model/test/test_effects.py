@@ -114,6 +114,46 @@ def test_force_is_minus_gradient_of_potential(desc_fn, name, effects):
     np.testing.assert_allclose(f, -grad, rtol=1e-5, atol=1e-6 * scale)
 
 
+def _quad_energy(k, x: float) -> float:
+    """int_0^x k(s) s ds by adaptive Gauss-Kronrod quadrature (scipy), independent of the kernels."""
+    from scipy.integrate import quad
+
+    return quad(lambda s: k(s) * s, 0.0, x, epsabs=0.0, epsrel=1e-13, limit=200)[0]
+
+
+@pytest.mark.parametrize("alpha", [
+    (20.0, 7.0, 10.0, 0.09, 0.03, 2.0),           # strain-stiffening (a3, a6 > 0)
+    (2.23, 1.74, -455.0, 1.23e-2, 1.31e-3, -0.229),  # Table 3.1 as read in seed_parameters
+])
+def test_hyperelastic_law_against_quadrature_of_eq_3_45_3_46(alpha):
+    """U and the force of ``hyperelastic_stiffening`` from eq. 3.45-3.46 typed here, integrated by
+    quadrature, with beta = |kappa| L (1 + eps) (eq. 3.24) and -grad U by central differences of
+    that quadrature: nothing shared with the effect's closed form (P = -x^2 h(a x))."""
+    desc = trunk_description()
+    L = desc.links[0].length
+    a1, a2, a3, a4, a5, a6 = alpha
+    k_e = lambda s: a1 + a2 * (np.tanh(a3 * s) ** 2 - 1.0)  # noqa: E731  eq. 3.45
+    k_b = lambda s: a4 + a5 * (np.tanh(a6 * s) ** 2 - 1.0)  # noqa: E731  eq. 3.46 (alpha_phi = 1)
+
+    def U_quad(q: np.ndarray) -> float:
+        beta = np.hypot(q[1], q[2]) * L * (1.0 + q[0])
+        return _quad_energy(k_e, q[0]) + _quad_energy(k_b, beta)
+
+    model = build_model(desc, {"hyperelastic_stiffening": {"alpha": [list(alpha)]}}, SPATIAL)
+    ws = model.workspace()
+    for q in (np.array([0.004, 12.0, -7.0]), np.array([-0.02, -3.0, 25.0]), np.array([0.05, 40.0, 1.0])):
+        x = model.initial_state(q)
+        assert _potential(model, ws, "hyperelastic_stiffening", x) == pytest.approx(U_quad(q), rel=1e-9)
+        f = effect_forces(model, ws, 0.0, x, np.zeros(3))["hyperelastic_stiffening"]
+        grad = np.empty(3)
+        for j in range(3):
+            h = 1e-5 * max(1.0, abs(q[j])) if j else 1e-7
+            e = np.zeros(3)
+            e[j] = h
+            grad[j] = (U_quad(q + e) - U_quad(q - e)) / (2 * h)
+        np.testing.assert_allclose(f, -grad, rtol=1e-6, atol=1e-9 * np.abs(grad).max())
+
+
 @pytest.mark.parametrize("name", ["linear_elasticity", "hyperelastic_stiffening"])
 def test_stiffness_is_jacobian_of_force(name):
     desc = _two_link()
@@ -255,8 +295,16 @@ def test_smooth_at_zero_curvature():
         assert np.all(np.isfinite(J))
     forces = np.array(forces)
     assert np.all(np.isfinite(forces))
-    np.testing.assert_allclose(forces[0], forces[1], atol=1e-8)
-    np.testing.assert_allclose(forces[2], forces[1], atol=1e-8)
+    # through kappa_x = 0 the bending force is odd and linear: f_kx(kx) = -k_b(0) (1+eps)^2 L^2 kx
+    # (alpha_phi -> 1 and beta -> 0 at the origin), about 1e-11 here: compared relative to that
+    # slope, not with an absolute 1e-8 that any force below 1e-8 would pass
+    a = allp["hyperelastic_stiffening"]["alpha"][0]
+    L = desc.links[0].length
+    slope = -(a[3] - a[4]) * (1.01 * L) ** 2
+    expected = slope * np.array([-1e-7, 0.0, 1e-7])
+    np.testing.assert_allclose(forces[:, 1], expected, rtol=1e-3, atol=1e-6 * abs(expected).max())
+    np.testing.assert_allclose(forces[0, [0, 2]], forces[1, [0, 2]], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(forces[2, [0, 2]], forces[1, [0, 2]], rtol=1e-9, atol=1e-15)
 
 
 def test_radial_asymmetry_scales_bending_energy_by_alpha_phi():
