@@ -436,6 +436,68 @@ def test_creep_state_rate_and_force():
     np.testing.assert_allclose(f, [0.5, 2e-5, 6e-5])
 
 
+def _tip_closed_form(desc: RobotDescription, q: np.ndarray) -> np.ndarray:
+    from soft_model.core.kinematics import closed_form_tip
+
+    return closed_form_tip(float(q[0]), float(q[1]), float(q[2]), desc.links[0].length)
+
+
+def _point_mass_terms(desc: RobotDescription, q: np.ndarray, qd: np.ndarray, m: float
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Euler-Lagrange of a point mass m at the tip p(q) of a one-link robot (eq. 3.18 closed form).
+
+    T = m/2 |Jp qd|^2 and V = -m a_g . p with Jp = dp/dq give the added mass m Jp^T Jp and the
+    force m Jp^T (a_g - (d/ds)^2 p(q + s qd)|_0): the point's acceleration minus Jp qdd is the second
+    directional derivative of p along qd. Both derivatives by Richardson-extrapolated central
+    differences of p; nothing from the sweep or the effect's formula (Jd_v qd + omega x v).
+    Returns (added mass (3, 3), force (3,)).
+    """
+    p0 = _tip_closed_form(desc, q)
+
+    def jac(h: float) -> np.ndarray:
+        cols = []
+        for j in range(3):
+            e = np.zeros(3)
+            e[j] = h * max(1.0, abs(q[j]))
+            cols.append((_tip_closed_form(desc, q + e) - _tip_closed_form(desc, q - e)) / (2 * e[j]))
+        return np.array(cols).T
+
+    def second(h: float) -> np.ndarray:
+        return (_tip_closed_form(desc, q + h * qd) - 2 * p0 + _tip_closed_form(desc, q - h * qd)) / h**2
+
+    Jp = (4 * jac(5e-6) - jac(1e-5)) / 3
+    if np.any(qd):
+        hs = 2e-3 / np.abs(qd).max()
+        pdd_v = (4 * second(hs / 2) - second(hs)) / 3
+    else:
+        pdd_v = np.zeros(3)
+    a_g = np.asarray(desc.gravity_vector, dtype=float)
+    return m * Jp.T @ Jp, m * Jp.T @ (a_g - pdd_v)
+
+
+@pytest.mark.parametrize("qd", [np.array([0.0, 0.0, 0.0]), np.array([0.3, 40.0, -25.0]),
+                                np.array([-1.5, 5.0, 60.0])])
+def test_tip_payload_velocity_force_against_euler_lagrange(qd):
+    """``tip_payload``'s force, weight and velocity-dependent (centripetal/Coriolis) part, and its
+    added mass equal the Euler-Lagrange terms of a point mass derived from the closed-form tip."""
+    desc = trunk_description()
+    model = build_model(desc, {"tip_payload": {"mass": 0.1}}, SPATIAL)
+    ws = model.workspace()
+    q = np.array([0.03, 18.0, -9.0])
+    x = model.initial_state(q, qd)
+    f = effect_forces(model, ws, 0.0, x, np.zeros(3))["tip_payload"]
+    Ma = model.effects["tip_payload"].added_mass(ws.ctx)
+    M_pm, f_pm = _point_mass_terms(desc, q, qd, 0.1)
+    np.testing.assert_allclose(Ma, M_pm, rtol=1e-7, atol=1e-9 * np.abs(M_pm).max())
+    np.testing.assert_allclose(f, f_pm, rtol=1e-6, atol=1e-7 * np.abs(f_pm).max())
+    if np.any(qd):  # the velocity part alone, measured against its own size (not hidden by the weight)
+        f0 = effect_forces(model, ws, 0.0, model.initial_state(q, np.zeros(3)), np.zeros(3))["tip_payload"]
+        _, f_pm0 = _point_mass_terms(desc, q, np.zeros(3), 0.1)
+        dv, dv_pm = f - f0, f_pm - f_pm0
+        assert np.abs(dv_pm).max() > 0.02 * np.abs(f_pm0).max()  # resolvable beside the weight
+        np.testing.assert_allclose(dv, dv_pm, rtol=1e-5, atol=1e-6 * np.abs(dv_pm).max())
+
+
 def test_payload_added_mass_and_declared_mass():
     """tip_payload adds m Jv^T Jv to M; a declared robot.payload_mass acts even without the effect."""
     base = trunk_description()
@@ -455,9 +517,12 @@ def test_payload_added_mass_and_declared_mass():
         F.append(ws.F.copy())
         Jv = ws.dyn.J_tip[3:].copy()
     np.testing.assert_allclose(M[1] - M[0], 0.05 * Jv.T @ Jv, rtol=1e-12)
-    np.testing.assert_allclose(M[2], M[1], rtol=1e-12)
-    np.testing.assert_allclose(F[2], F[1], rtol=1e-12)
-    np.testing.assert_allclose(xd[2], xd[1], rtol=1e-12)
+    # the declared mass (DeclaredPayload, built by build_model) against the point-mass mechanics
+    # derived here from the closed-form tip position alone (not against TipPayload's code)
+    q, qd = x[:3], x[3:6]
+    M_pm, f_pm = _point_mass_terms(base, q, qd, 0.05)
+    np.testing.assert_allclose(M[2] - M[0], M_pm, rtol=1e-7, atol=1e-9 * np.abs(M_pm).max())
+    np.testing.assert_allclose(F[2] - F[0], f_pm, rtol=1e-6, atol=1e-7 * np.abs(f_pm).max())
     np.testing.assert_allclose(M[3] - M[0], 0.07 * Jv.T @ Jv, rtol=1e-12)
     # weight at the straight hanging pose: force on eps = m g L (the tip moves along gravity with eps)
     ws = m1.workspace()
