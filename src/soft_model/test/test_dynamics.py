@@ -141,7 +141,8 @@ def test_passivity_along_a_trajectory() -> None:
         k2q, k2v = qd + h / 2 * k1v, acc(q + h / 2 * k1q, qd + h / 2 * k1v)
         k3q, k3v = qd + h / 2 * k2v, acc(q + h / 2 * k2q, qd + h / 2 * k2v)
         k4q, k4v = qd + h * k3v, acc(q + h * k3q, qd + h * k3v)
-        states.append((q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q), qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)))
+        q1 = q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+        states.append((q1, qd + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)))
     # kinetic energy is conserved (C qd does no work): dE/dt by central difference ~ 0
     E = [0.5 * qd @ mass_matrix(body, ws, q) @ qd for q, qd in states]
     dE = (E[2] - E[0]) / (2 * h)
