@@ -13,6 +13,8 @@ imu:
     dlpf_cfg: 3                   # 0..6; 3 = 44 Hz accel / 42 Hz gyro bandwidth
     bias_samples: 100             # gyro samples averaged at start (robot at rest)
     gravity: [0.0, 0.0, 9.81]     # m/s^2 in soft_base (robot hanging down: +z)
+    filter: "vqf"                 # vqf (maintained VQF, benchmarks/bench_orientation.py) | complementary
+    filter_tau_acc: 1.0           # s, vqf: accelerometer time constant
     filter_kp: 2.0                # 1/s, complementary filter tilt gain
     filter_ki: 0.0                # 1/s^2, residual gyro bias estimation
     frame_id: "soft_tip"          # tip frame (IMU mounted at the tip, axes aligned with it)

@@ -229,3 +229,43 @@ def test_pipeline_init_retries_until_device_answers() -> None:
     bus.attach(0x68, bus.device)
     pipe.step(0.03)
     assert pipe.step(0.035) is not None
+
+
+# -- VQF adapter (the node's default filter) -----------------------------------------------
+@pytest.mark.parametrize("gravity", [(0.0, 0.0, 9.81), (0.0, 0.0, -9.81)])
+def test_vqf_reports_a_static_tilt_in_soft_base(gravity: tuple[float, float, float]) -> None:
+    """A sensor held at a known tilt, hanging or upright: VQF's output is that tilt in soft_base."""
+    from soft_drivers.core.orientation import VqfFilter
+
+    g = np.array(gravity)
+    q_true = quat_from_rotvec(np.array([0.4, -0.3, 0.0]))
+    f = VqfFilter(gravity=g, sample_period=0.005)
+    c = ComplementaryFilter(gravity=g)
+    for _ in range(600):  # 3 s
+        q = f.update(np.zeros(3), _specific_force(q_true, g), 0.005)
+        qc = c.update(np.zeros(3), _specific_force(q_true, g), 0.005)
+    assert tilt_error(q, q_true, down=g) < 0.005
+    # same heading convention as the complementary filter (no yaw at start): the same quaternion
+    assert min(np.abs(q - qc).max(), np.abs(q + qc).max()) < 0.005
+
+
+def test_vqf_tracks_rotation_with_noise_and_bias_like_the_complementary_filter() -> None:
+    """The sway of test_filter_tracks_rotation_with_noise_and_bias: VQF with the node's tauAcc (1 s) meets
+    the same bound (with VQF's default 3 s the tilt lags the uncompensated bias: worst 0.038 rad)."""
+    from soft_drivers.core.orientation import VqfFilter
+
+    rng = np.random.default_rng(0)
+    g = np.array([0.0, 0.0, 9.81])
+    f = VqfFilter(gravity=g, sample_period=0.005, tau_acc=1.0)
+    dt, amp, wn = 0.005, 0.4, 2 * math.pi * 0.5
+    worst = 0.0
+    for k in range(2400):  # 12 s
+        t = k * dt
+        q_true = quat_from_rotvec(np.array([amp * math.sin(wn * t), 0.0, 0.0]))
+        omega = np.array([amp * wn * math.cos(wn * t), 0.0, 0.0])
+        gyro = omega + np.array([0.01, -0.01, 0.0]) + rng.normal(0, 0.003, 3)
+        acc = _specific_force(q_true, g) + rng.normal(0, 0.05, 3)
+        q = f.update(gyro, acc, dt)
+        if t > 4.0:
+            worst = max(worst, tilt_error(q, q_true))
+    assert worst < 0.03  # rad

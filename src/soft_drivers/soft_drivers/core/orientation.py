@@ -4,12 +4,13 @@ Quaternions are (w, x, y, z), unit norm, and ``q`` is the orientation of the sen
 frame in the reference frame: a vector v_s in sensor coordinates is ``R(q) @ v_s`` in the
 reference frame (``soft_base`` for the tip IMU).
 
-Why our own filter and not a library (PyPI has e.g. ``ahrs`` 0.4.0 with Madgwick/Mahony
-filters): those work in a fixed world frame (NED/ENU conventions), so we would wrap them in a
-frame rotation; here the reference is ``soft_base``, whose z axis points *down* along gravity
-for a hanging robot (CONTRACT section 1), and the gravity direction is simply a parameter. The
-filter is ~60 lines, needs nothing beyond numpy (no new pinned dependency), and is tested on
-synthetic motion (test_drivers_mpu6050.py).
+The IMU node's default filter is :class:`VqfFilter`, the maintained VQF (Laidig & Seel 2023,
+``vqf`` on PyPI, C++ core) in ``soft_base``: on the simulated bending trunk it has about half the
+tilt error of our :class:`ComplementaryFilter` without a gyro bias and a lower 95th percentile with
+an uncalibrated one, estimates the gyro bias itself at rest and in motion, and costs ~2 us per
+sample instead of ~70 us (``benchmarks/bench_orientation.py``, docs/drivers.md). The complementary
+filter stays as the numpy-only option (``filter:=complementary``) and as the reference the tests
+check the adapter against.
 """
 
 from __future__ import annotations
@@ -138,3 +139,69 @@ class ComplementaryFilter:
         if self.q[0] < 0.0:
             self.q = -self.q
         return self.q.copy()
+
+
+class VqfFilter:
+    """VQF 6D (gyro + accelerometer) orientation of the sensor in ``soft_base``.
+
+    VQF's earth frame has z along the specific force at rest (up) and the heading of its first
+    sample; ``soft_base``'s gravity is a parameter (z down for a hanging robot). The output is
+    ``C * q_vqf`` with C fixed at the first sample so that the output starts where
+    :class:`ComplementaryFilter` starts: the smallest rotation taking the first accelerometer
+    reading to ``-gravity/|gravity|`` (no yaw: tip frame = base frame for a robot at rest). Then at
+    rest ``R(q).T @ (-gravity)`` is the accelerometer reading; yaw about gravity is gyro-only.
+
+    Args:
+        gravity: gravity vector in ``soft_base`` [m/s^2]. sample_period: sensor period [s] (VQF
+        assumes a fixed rate). tau_acc: accelerometer time constant [s] (VQF's tauAcc, default 3).
+        bias_estimation: VQF's rest and motion gyro-bias estimation.
+    """
+
+    def __init__(
+        self,
+        gravity: Sequence[float] = (0.0, 0.0, 9.81),
+        sample_period: float = 0.005,
+        tau_acc: float = 3.0,
+        bias_estimation: bool = True,
+    ) -> None:
+        g = np.asarray(gravity, dtype=float)
+        if not np.linalg.norm(g) > 0.0:
+            raise ValueError("gravity must be a non-zero vector")
+        if not sample_period > 0.0:
+            raise ValueError(f"sample_period: got {sample_period!r}, expected > 0 s")
+        self.ts, self.tau_acc, self.bias_estimation = float(sample_period), float(tau_acc), bias_estimation
+        self.d_ref = -g / np.linalg.norm(g)
+        self._new()
+
+    def _new(self) -> None:
+        from vqf import VQF
+
+        self.vqf = VQF(self.ts, tauAcc=self.tau_acc, restBiasEstEnabled=self.bias_estimation,
+                       motionBiasEstEnabled=self.bias_estimation)
+        self.c: np.ndarray | None = None  # fixed at the first sample
+        self.q = np.array([1.0, 0.0, 0.0, 0.0])
+
+    @property
+    def bias(self) -> np.ndarray:
+        """VQF's gyro-bias estimate (3,) [rad/s] in the sensor frame."""
+        return np.asarray(self.vqf.getBiasEstimate()[0], dtype=float)
+
+    def reset(self, accel: np.ndarray | None = None) -> None:
+        """Start again (VQF aligns its tilt to the accelerometer within its first samples)."""
+        self._new()
+
+    def update(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> np.ndarray:
+        """One sample: gyro [rad/s] and accel [m/s^2] in the sensor frame (``dt`` is the fixed
+        ``sample_period``); returns q (w, x, y, z) of the sensor in ``soft_base``."""
+        accel = np.ascontiguousarray(accel, dtype=float)
+        self.vqf.update(np.ascontiguousarray(gyro, dtype=float), accel)
+        q_vqf = np.asarray(self.vqf.getQuat6D(), dtype=float)
+        if self.c is None:
+            start = quat_from_two_vectors(accel, self.d_ref) if np.linalg.norm(accel) > 0 else self.q
+            self.c = quat_multiply(start, quat_conj(q_vqf))
+        q = quat_multiply(self.c, q_vqf)
+        self.q = q / np.linalg.norm(q)
+        if self.q[0] < 0.0:
+            self.q = -self.q
+        return self.q.copy()
+

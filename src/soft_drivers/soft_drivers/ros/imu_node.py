@@ -21,7 +21,7 @@ from sensor_msgs.msg import Imu
 
 from soft_drivers.core.i2c import open_smbus
 from soft_drivers.core.mpu6050 import ACCEL_RANGES_G, GYRO_RANGES_DPS, MPU6050, ImuPipeline, MPU6050Config
-from soft_drivers.core.orientation import ComplementaryFilter
+from soft_drivers.core.orientation import ComplementaryFilter, VqfFilter
 from soft_drivers.ros.hil import load_plugin
 from soft_model.conversions import fill_imu
 from soft_model.ros.node_main import run_node, set_realtime
@@ -30,7 +30,8 @@ from soft_model.ros.params import ParameterError, declare_and_read, describe, pa
 USAGE_HEAD = """usage: imu [-h] [--ros-args -p NAME:=VALUE ... | --params-file FILE]
 
 Reads an MPU-6050 (I2C, or an emulated one with backend:=fake) at `rate` Hz, estimates the
-gyro bias at start (keep the robot still), runs a complementary attitude filter, and publishes
+gyro bias at start (keep the robot still), runs an attitude filter (VQF, or our complementary
+filter with filter:=complementary), and publishes
 /imu/data_raw and /imu/data (sensor_msgs/Imu, frame `frame_id`). Bus errors are retried and
 reported on /diagnostics. See docs/drivers.md and config/drivers/imu.yaml.
 
@@ -54,6 +55,10 @@ class ImuParams:
     dlpf_cfg: int = param(3, "DLPF_CFG (3: 44 Hz accel / 42 Hz gyro bandwidth)", range=(0, 6))
     bias_samples: int = param(100, "gyro samples averaged at start (robot at rest)", range=(0, 100000))
     gravity: tuple[float, ...] = param((0.0, 0.0, 9.81), "gravity vector in soft_base", unit="m/s^2")
+    filter: str = param("vqf", "attitude filter: vqf (maintained VQF) or complementary (numpy only)",
+                        choices=("vqf", "complementary"))
+    filter_tau_acc: float = param(1.0, "vqf: accelerometer time constant (tauAcc)", unit="s",
+                                  range=(0.01, 100.0))
     filter_kp: float = param(2.0, "complementary filter tilt gain", unit="1/s", range=(0.0, 1000.0))
     filter_ki: float = param(0.0, "complementary filter bias gain", unit="1/s^2", range=(0.0, 1000.0))
     frame_id: str = param("soft_tip", "frame_id of the IMU messages (the tip frame)")
@@ -115,7 +120,9 @@ class ImuNode(Node):
         self.accel_cov = np.full(3, acc_var)  # diagonal [(m/s^2)^2]
         self.gyro_cov = np.full(3, gyr_var)  # diagonal [(rad/s)^2]
         self.orient_cov = np.array([tilt_sd**2, tilt_sd**2, yaw_sd**2])  # diagonal [rad^2], about x y z
-        self.pipeline = ImuPipeline(self.imu, ComplementaryFilter(gravity=gravity, kp=kp, ki=ki),
+        attitude = (VqfFilter(gravity=gravity, sample_period=1.0 / self.rate, tau_acc=p.filter_tau_acc)
+                    if p.filter == "vqf" else ComplementaryFilter(gravity=gravity, kp=kp, ki=ki))
+        self.pipeline = ImuPipeline(self.imu, attitude,
                                     bias_samples=bias_samples, max_retries=max_retries,
                                     reinit_after=reinit_after)
         self._reported_state = "init"
