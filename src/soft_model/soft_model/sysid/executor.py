@@ -9,8 +9,13 @@ Two kinds of work are parallel:
   Jacobian): :class:`ResidualPool` sends the problem once to each worker and then only the
   parameter vectors.
 
-Both use local processes (``concurrent.futures.ProcessPoolExecutor``) today; a distributed
-backend (Dask, ``--scheduler ADDRESS``) plugs in here and nowhere else.
+Both use local processes (``concurrent.futures.ProcessPoolExecutor``), or, after
+:func:`use_scheduler` (``--scheduler ADDRESS`` of ``soft-identify`` / ``soft-diagnose``, CONTRACT
+section 6), the workers of a running Dask distributed scheduler: jobs are submitted as Dask
+futures (the costliest first, by priority), the residual problem is scattered once to every worker.
+The functions and the jobs are the same, so the results are the same as a local run's. A worker
+lost mid-run (killed, its machine gone) has its tasks rescheduled on the others by the scheduler
+(Dask's ``allowed-failures``, 3 by default); a task that fails by itself raises here as locally.
 """
 
 from __future__ import annotations
@@ -31,8 +36,45 @@ def _noop(_msg: str, _frac: float) -> None:
     pass
 
 
+_SCHEDULER: str | None = None
+_CLIENT: Any = None
+_TIMEOUT = 10.0
+
+
+def use_scheduler(address: str | None, timeout: float = 10.0) -> None:
+    """Run the parallel work of this process on the Dask scheduler at ``address`` (e.g.
+    ``tcp://10.0.0.5:8786``); ``None``: local processes. Connects at once (ValueError, one line,
+    if the scheduler cannot be reached within ``timeout`` s)."""
+    global _SCHEDULER, _CLIENT, _TIMEOUT
+    if _CLIENT is not None:
+        _CLIENT.close()
+    _SCHEDULER, _CLIENT, _TIMEOUT = address, None, float(timeout)
+    if address:
+        _client()
+
+
+def _client() -> Any:
+    """The Dask client of :func:`use_scheduler` (created on first use)."""
+    global _CLIENT
+    if _CLIENT is None:
+        from distributed import Client
+
+        try:
+            _CLIENT = Client(_SCHEDULER, timeout=f"{_TIMEOUT}s")
+        except (OSError, TimeoutError) as exc:
+            raise ValueError(f"--scheduler {_SCHEDULER}: no Dask scheduler reachable ({exc})") from None
+    return _CLIENT
+
+
+def scheduler() -> str | None:
+    """The Dask scheduler address in use, or None (local processes)."""
+    return _SCHEDULER
+
+
 def default_workers() -> int:
-    """Processes to use: min(2, CPUs)."""
+    """Processes to use: min(2, CPUs), or the Dask cluster's worker threads (at least 2)."""
+    if _SCHEDULER is not None:
+        return max(2, sum(_client().nthreads().values()))
     return max(1, min(2, os.cpu_count() or 1))
 
 
@@ -61,6 +103,8 @@ def map_jobs(
     Returns the results in job order.
     """
     n = len(jobs)
+    if _SCHEDULER is not None and n > 1:
+        return _map_dask(fn, jobs, cost, progress, label, f0, df)
     if n_workers <= 1 or n <= 1:
         out: list[R] = []
         for j in jobs:
@@ -76,6 +120,37 @@ def map_jobs(
             done[futs[fu]] = r
             progress(label(r), f0 + df * len(done) / n)
     return [done[i] for i in range(n)]
+
+
+def _map_dask(
+    fn: Callable[[J], R],
+    jobs: Sequence[J],
+    cost: Callable[[J], float] | None,
+    progress: ProgressFn,
+    label: Callable[[R], str],
+    f0: float,
+    df: float,
+) -> list[R]:
+    """:func:`map_jobs` on the Dask cluster: one future per job, results in job order."""
+    from distributed import as_completed as dask_completed
+
+    client = _client()
+    n = len(jobs)
+    prio = [cost(j) for j in jobs] if cost is not None else [0.0] * n
+    futs = {
+        client.submit(fn, j, pure=False, priority=float(pr)): i
+        for i, (j, pr) in enumerate(zip(jobs, prio, strict=True))
+    }
+    done: dict[int, R] = {}
+    for fu in dask_completed(list(futs)):
+        r = fu.result()
+        done[futs[fu]] = r
+        progress(label(r), f0 + df * len(done) / n)
+    return [done[i] for i in range(n)]
+
+
+def _eval_problem(problem: ResidualProblem, theta: np.ndarray) -> np.ndarray:
+    return np.asarray(problem.residuals(theta))
 
 
 class ResidualProblem(Protocol):
@@ -112,19 +187,28 @@ class ResidualPool:
         self._ex: Executor | None = None
 
     def __enter__(self) -> ResidualPool:
-        if self.n_workers > 1:
+        self._scattered: Any = None
+        if self.n_workers > 1 and _SCHEDULER is not None:
+            self._scattered = _client().scatter(self.problem, broadcast=True)
+        elif self.n_workers > 1:
             self._ex = ProcessPoolExecutor(
                 max_workers=self.n_workers, initializer=_worker_init, initargs=(self.problem,)
             )
         return self
 
     def __exit__(self, *_exc: object) -> None:
+        self._scattered = None
         if self._ex is not None:
             self._ex.shutdown()
             self._ex = None
 
     def map(self, thetas: Sequence[np.ndarray]) -> list[np.ndarray]:
         """Residuals of each parameter vector, in order (counted in ``problem.n_eval``)."""
+        if self._scattered is not None:
+            client = _client()
+            futs = [client.submit(_eval_problem, self._scattered, t, pure=False) for t in thetas]
+            self.problem.n_eval += len(thetas)
+            return [np.asarray(r) for r in client.gather(futs)]
         if self._ex is None:
             return [np.asarray(self.problem.residuals(t)) for t in thetas]
         out = list(self._ex.map(_worker_eval, thetas))

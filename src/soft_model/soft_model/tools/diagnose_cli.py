@@ -253,6 +253,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--f-s", type=float, default=100.0, help="integrator rate [Hz] (default 100)")
     ap.add_argument("--description", help="robot description YAML when the bags have none")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    ap.add_argument("--scheduler", metavar="ADDRESS", help="run the candidate fits on this Dask scheduler")
     args = ap.parse_args(argv)
 
     from soft_model.bags import BagError
@@ -262,6 +263,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     t0 = time.perf_counter()
     bar = _Bar("soft-diagnose", args.quiet or args.no_rank)
     try:
+        from soft_model.sysid.executor import use_scheduler
+
+        use_scheduler(args.scheduler)
         desc = load_description(args.description) if args.description else None
         cands = [c.strip() for c in args.candidates.split(",")] if args.candidates else None
         if cands:

@@ -130,16 +130,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--f-s", type=float, default=100.0, help="integrator rate [Hz] (default 100)")
     ap.add_argument("--fix", action="append", default=[], help="parameter or effect to hold fixed")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    ap.add_argument("--scheduler", metavar="ADDRESS", help="run the fits on this Dask scheduler (tcp://host:8786)")
     args = ap.parse_args(argv)
 
     from soft_model.bags import BagError
-    from soft_model.sysid.executor import default_workers
+    from soft_model.sysid.executor import default_workers, use_scheduler
     from soft_model.sysid.fit import fit
     from soft_model.sysid.output_error import FitSettings
     from soft_model.tools.modelfile import ModelFile, load_description, save_model_file
 
     t0 = time.perf_counter()
     try:
+        use_scheduler(args.scheduler)
         desc = load_description(args.description) if args.description else None
         if args.model and desc is None:
             from soft_model.tools.modelfile import load_model_file
