@@ -241,3 +241,98 @@ def test_library_effect_unexplained_without_it_explained_with_it(effect: str) ->
     with_it = analyze_residual(_model(desc, true_effects(effect)), [train], [test])
     assert not without.explained, without.tests
     assert with_it.explained, with_it.tests
+
+
+# ----------------------------------------------------------------------------------------------
+# the command lines
+# ----------------------------------------------------------------------------------------------
+
+
+def _cli(mod: str, *args: str):  # type: ignore[no-untyped-def]
+    import subprocess
+
+    env = {"PYTHONPATH": str(REPO / "src" / "soft_model"), "PATH": "/usr/bin:/bin"}
+    return subprocess.run(
+        [sys.executable, "-m", mod, *args], capture_output=True, text=True, env=env, timeout=600
+    )
+
+
+def test_add_term_outside_the_vocabulary_is_one_line(tmp_path: Path) -> None:
+    r = _cli(
+        "soft_model.tools.identify_cli",
+        str(BAGS / "none_train"),
+        "--add-term",
+        "link1_curvature_x: qd^2",
+        "--out",
+        str(tmp_path / "m.yaml"),
+    )
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert (
+        len(lines) == 1 and "qd^2" in lines[0] and "qd*abs(qd)" in lines[0] and "dp1/dt..dp3/dt" in lines[0]
+    )
+
+
+@pytest.mark.timeout(300)
+def test_diagnose_json_has_the_residual_block(tmp_path: Path) -> None:
+    """soft-diagnose on the control pair with the true baseline: the block of CONTRACT section 6."""
+    import json
+
+    import yaml
+
+    from soft_model.tools.make_bags import BASELINE_PARAMS, sim_description
+
+    model = tmp_path / "base.yaml"
+    model.write_text(yaml.safe_dump({"robot": sim_description("none").to_dict(), "effects": BASELINE_PARAMS}))
+    out = tmp_path / "d.json"
+    bags = [str(BAGS / "none_train"), str(BAGS / "none_val")]
+    r = _cli(
+        "soft_model.tools.diagnose_cli",
+        *bags,
+        "--model",
+        str(model),
+        "--no-rank",
+        "--json",
+        str(out),
+        "--quiet",
+    )
+    assert r.returncode == 0, r.stderr
+    res = json.loads(out.read_text())["residual"]
+    assert set(res["noise_rms"]) == {"link1_elongation", "link1_curvature_x", "link1_curvature_y"}
+    assert res["explained"] is True
+    for t in res["terms"]:
+        assert {"joint", "term", "error_reduction"} <= set(t) and isinstance(t["error_reduction"], float)
+    assert "explained" in r.stdout
+
+
+def test_new_effect_skeleton_imports_registers_and_runs(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """soft-new-effect writes a module and its test; the module registers, builds into a model that
+    simulates, and its own tests pass (run here in-process)."""
+    import importlib
+
+    from soft_model.core.effects import BASELINE, REGISTRY
+    from soft_model.core.model import build_model
+    from soft_model.tools.new_effect_cli import main
+
+    terms = ["link1_curvature_x: qd*abs(qd)", "link1_curvature_y: q*p1", "link1_elongation: sign(qd)"]
+    argv = ["fin_drag", "--out", str(tmp_path)] + [a for t in terms for a in ("--from-term", t)]
+    assert main(argv) == 0
+    assert main(argv) == 2  # the files exist: one line, nothing overwritten
+    monkeypatch.syspath_prepend(str(tmp_path))
+    mod = importlib.import_module("fin_drag")
+    test = importlib.import_module("test_effect_fin_drag")
+    cls = mod.FinDrag
+    assert cls.name == "fin_drag" and cls.theta_fields == ("c1", "c2", "c3")
+    test.test_regressor_force_and_round_trip()
+    test.test_jacobians_against_finite_differences()
+    test.test_runs_in_a_model(monkeypatch)
+    monkeypatch.setitem(REGISTRY, "fin_drag", cls)
+    from soft_model.core.description import trunk_description
+
+    desc = trunk_description()
+    effects = {n: REGISTRY[n].initial_guess(desc).to_params() for n in BASELINE}
+    effects["fin_drag"] = {"c1": -1e-8, "c2": -1e-9, "c3": -1e-4}
+    model = build_model(desc, effects)
+    assert "fin_drag" in model.effects and model.effects["fin_drag"].bounds()[1][0] == 0.0

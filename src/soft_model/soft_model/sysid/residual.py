@@ -50,7 +50,14 @@ from scipy import stats
 from scipy.signal import savgol_filter
 from threadpoolctl import threadpool_limits
 
-from soft_model.core.effects.residual_force import Term, make_term, term_value, vocabulary
+from soft_model.core.effects.residual_force import (
+    Term,
+    make_term,
+    parse_form,
+    parse_term,
+    term_value,
+    vocabulary,
+)
 from soft_model.core.integrate import TimeSettings, simulate
 from soft_model.core.model import SoftModel, evaluate, evaluate_forces, output
 
@@ -812,3 +819,84 @@ def _analyze(
         t_end - t0,
         {"simulate": t_sim - t0, "propose": t_prop - t_sim, "score": t_end - t_prop},
     )
+
+
+# ----------------------------------------------------------------------------------------------
+# from a term to the model: soft-identify --add-term
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class SeededTerms:
+    """The model with ``residual_force`` terms added and seeded from the data.
+
+    Attributes:
+        model: the model with the terms (coefficients at their equation-error estimates).
+        typical: parameter name -> typical magnitude (the output error's scale of each coefficient).
+        coefficients: term label -> start coefficient.
+    """
+
+    model: SoftModel
+    typical: dict[str, float]
+    coefficients: dict[str, float]
+
+
+def add_terms(model: SoftModel, texts: Sequence[str], exps: Sequence[Any], f_s: float = 100.0) -> SeededTerms:
+    """``model`` plus the terms ``texts`` ("JOINT: FORM", one-line ValueError for a bad one) in its
+    ``residual_force`` effect, each coefficient started at its equation-error estimate (the missing
+    force of the bags regressed on the term together with the model's own linear parameters)."""
+    from soft_model.core.model import build_model
+
+    desc = model.description
+    terms = [parse_term(tx, desc) for tx in texts]
+    params = model.effect_params()
+    old = params.get("residual_force", {"terms": []})["terms"]
+    have = {(d["joint"], parse_form(d["term"], desc.n_bellows)) for d in old}
+    new = [tm for tm in terms if (tm.joint, (tm.form, tm.bellow)) not in have]
+    if not new:
+        return SeededTerms(model, {}, {})
+    settings = ResidualSettings()
+    with threadpool_limits(limits=1, user_api="blas"):
+        rows = equation_error_rows(model, [trajectory(model, e, f_s) for e in exps], settings)
+        coef = _equation_error_coefficients(model, rows, new)
+    entries = [
+        {
+            "joint": tm.joint,
+            "term": tm.name,
+            "coefficient": float(c),
+            **({"v_eps": tm.v_eps} if tm.v_eps else {}),
+        }
+        for tm, c in zip(new, coef, strict=True)
+    ]
+    params["residual_force"] = {"terms": list(old) + entries}
+    out = build_model(desc, params, model.spatial)
+    typical = {
+        f"residual_force.coefficient[{tm.label}]": abs(float(c)) for tm, c in zip(new, coef, strict=True)
+    }
+    return SeededTerms(
+        out,
+        {k: v for k, v in typical.items() if v > 0},
+        {tm.label: float(c) for tm, c in zip(new, coef, strict=True)},
+    )
+
+
+def _equation_error_coefficients(model: SoftModel, rows: _Rows, terms: Sequence[Term]) -> np.ndarray:
+    """Least-squares coefficients of ``terms`` on the missing force, the model's linear parameters
+    re-adjusted alongside (joint equations weighted by 1 / std of their missing force)."""
+    joints = sorted({tm.index for tm in terms})
+    good = np.all(np.isfinite(rows.f[:, joints]), axis=1)
+    f = rows.f[good][:, joints]
+    w = 1.0 / np.maximum(np.std(f, axis=0), 1e-300)
+    b = (f * w).ravel()
+    X = _features(terms, rows.q[good], rows.qd[good], rows.p[good], rows.t[good], rows.dpdt[good])
+    cols = np.zeros((len(f), len(joints), len(terms)))
+    for k, tm in enumerate(terms):
+        cols[:, joints.index(tm.index), k] = X[:, k] * w[joints.index(tm.index)]
+    A = np.concatenate(
+        [(rows.R[good][:, joints, :] * w[None, :, None]).reshape(len(b), -1), cols.reshape(len(b), -1)],
+        axis=1,
+    )
+    nrm = np.linalg.norm(A, axis=0)
+    nrm = np.where(nrm > 0, nrm, 1.0)
+    sol = np.linalg.lstsq(A / nrm, b, rcond=1e-10)[0] / nrm
+    return sol[-len(terms) :]

@@ -9,8 +9,12 @@ grows with; error signatures in plain words. For the first model, every effect o
 it lacks is a candidate: refitted on training data (leave-the-last-bag-out with several bags,
 else a time split) and scored on the held-out data, with a significance verdict.
 
+Then what is left (``residual``, sysid/residual.py): the measurement noise estimated from the data,
+whether the remaining error of the best fitted model is indistinguishable from it (``explained``),
+and the generalized-force terms that would lower the held-out error (``--no-residual`` skips it).
+
 JSON (CONTRACT section 6): the first model's result at top level (``model_effects``,
-``metrics``, ``failures``, ``candidates``, plus ``findings``, ``split``...); with several
+``metrics``, ``failures``, ``candidates``, ``residual``, plus ``findings``, ``split``...); with several
 ``--model`` a ``models`` list holds every model's result in the same layout (the first one
 included), so that ``models[i].metrics.nrmse`` can be compared.
 
@@ -61,6 +65,7 @@ def model_json(
     cands: Sequence[Any] | None,
     rank_info: dict[str, Any] | None,
     name: str,
+    residual: Any = None,
 ) -> dict[str, Any]:
     """The CONTRACT section 6 JSON of one model (plus documented extras)."""
     met = analysis["metrics"]
@@ -82,6 +87,8 @@ def model_json(
         "findings": analysis["findings"],
         "regimes": [g.to_json() for g in analysis["regimes"]],
     }
+    if residual is not None:
+        out["residual"] = residual.to_json()
     if rank_info is not None:
         out["split"] = rank_info.get("split")
         if rank_info.get("error"):
@@ -112,6 +119,36 @@ def ranking_info(ranking: Any) -> dict[str, Any]:
     }
 
 
+def _best_fitted(desc: Any, model: Any, cands: Any, ranking: Any) -> Any:
+    """The model whose residual is analysed: the best significant candidate as fitted on the training
+    part, else the refitted baseline, else (no ranking) the model as given."""
+    from soft_model.core.model import build_model
+    from soft_model.sysid.models import coarse_model
+
+    best = next((c for c in (cands or []) if c.significant and c.params), None)
+    if best is not None:
+        return coarse_model(build_model(desc, best.params), 6)
+    if ranking is not None and getattr(ranking, "baseline_model", None) is not None:
+        return ranking.baseline_model
+    return model
+
+
+def residual_block(model: Any, exps: Sequence[Any], f_s: float, progress: Any = None) -> Any:
+    """``residual`` of CONTRACT section 6 for ``model`` on the bags (same split as the ranking);
+    None with a warning on standard error when it cannot be computed."""
+    from soft_model.sysid.experiment import split_train_test
+    from soft_model.sysid.residual import ResidualSettings, analyze_residual
+
+    split = split_train_test(exps)
+    try:
+        return analyze_residual(
+            model, split.train, split.test, ResidualSettings(f_s=f_s), progress or (lambda m, f: None)
+        )
+    except (ValueError, np.linalg.LinAlgError, FloatingPointError, RuntimeError) as exc:
+        print(f"soft-diagnose: warning: residual analysis failed: {exc}".replace("\n", " "), file=sys.stderr)
+        return None
+
+
 def run(
     bags: Sequence[str],
     model_paths: Sequence[str],
@@ -122,6 +159,7 @@ def run(
     description: Any = None,
     progress: Any = None,
     after: bool = True,
+    residual: bool = True,
 ) -> dict[str, Any]:
     """Run the whole diagnosis; returns {"json": ..., "models": [...], "bags": [...]} for the report.
 
@@ -151,7 +189,7 @@ def run(
         model = coarse_model(mf.build(), 6)
         sets = signal_sets(model, exps, f_s=f_s)
         analysis = analyze(sets)
-        cands, info = None, None
+        cands, info, ranking = None, None, None
         after_sets: dict[str, Any] = {}
         if k == 0 and rank:
             try:
@@ -172,6 +210,10 @@ def run(
                 after_sets[f"+ {best.effect} (fitted on the training part)"] = signal_sets(
                     m_after, exps, f_s=f_s
                 )
+        fitted = _best_fitted(desc, model, cands, ranking)
+        res_block = None
+        if residual:
+            res_block = residual_block(fitted, exps, f_s, progress)
         models_out.append(
             {
                 "name": Path(p).name,
@@ -181,7 +223,8 @@ def run(
                 "candidates": cands,
                 "rank_info": info,
                 "after": after_sets,
-                "json": model_json(model, analysis, cands, info, Path(p).name),
+                "residual": res_block,
+                "json": model_json(model, analysis, cands, info, Path(p).name, res_block),
             }
         )
     top = dict(models_out[0]["json"])
@@ -233,11 +276,38 @@ def print_summary(result: dict[str, Any]) -> None:
                 )
             else:
                 print("   -> no candidate of the library lowers the held-out error significantly")
+        if m.get("residual") is not None:
+            print_residual(m["residual"], m["path"])
     if len(result["models"]) > 1:
         print(
             "== side by side (nrmse): "
             + ", ".join(f"{m['name']} {m['json']['metrics']['nrmse']:.4f}" for m in result["models"])
         )
+
+
+def print_residual(res: Any, model_path: str) -> None:
+    """The residual block in words: is what is left noise, and which term would lower it."""
+    noise = ", ".join(f"{k} {v:.3g}" for k, v in res.noise_rms.items())
+    print(f"   what is left (noise estimated from the data: {noise}):")
+    for j in res.tests:
+        flag = "STRUCTURE LEFT" if j.structured else "noise"
+        print(
+            f"     {j.joint:22s} residual RMS {j.residual_rms:.3g} = "
+            f"{j.residual_rms / j.noise_rms:.2f}x the noise, Ljung-Box p={j.p_value:.2g}: {flag}"
+        )
+    if res.explained:
+        print("   -> explained: the remaining error is indistinguishable from the measurement noise")
+        return
+    print("   -> not explained: structure is left; generalized-force terms that lower the held-out error:")
+    for t in res.terms:
+        print(f"     {100 * t.error_reduction:5.1f}%  {t.reading} (coefficient {t.coefficient:.3g})")
+    if res.terms:
+        print(
+            f"   -> try: soft-identify BAGS --model {model_path} "
+            f"--add-term \"{res.terms[0].label}\" --out NEW.yaml"
+        )
+    else:
+        print("   -> no term of the vocabulary lowers the held-out error")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -248,6 +318,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--json", help="write the CONTRACT section 6 JSON here")
     ap.add_argument("--report", help="write an HTML report (index.html + PNGs) into this directory")
     ap.add_argument("--no-rank", action="store_true", help="skip the candidate ranking")
+    ap.add_argument("--no-residual", action="store_true", help="skip the residual analysis")
     ap.add_argument("--candidates", help="comma-separated candidate effects (default: all the model lacks)")
     ap.add_argument("--workers", type=int, default=2, help="processes for the candidate fits (default 2)")
     ap.add_argument("--f-s", type=float, default=100.0, help="integrator rate [Hz] (default 100)")
@@ -285,6 +356,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             f_s=args.f_s,
             description=desc,
             progress=bar,
+            residual=not args.no_residual,
         )
     except (BagError, ValueError, OSError, KeyError) as exc:
         bar.close()

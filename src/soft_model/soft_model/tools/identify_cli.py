@@ -1,11 +1,16 @@
 """``soft-identify``: fit the parameters of every effect of a model to one or more bags.
 
-    soft-identify BAG [BAG ...] [--model START.yaml] [--add EFFECT ...] --out MODEL.yaml
+    soft-identify BAG [BAG ...] [--model START.yaml] [--add EFFECT ...] [--add-term 'JOINT: TERM' ...]
+                  --out MODEL.yaml
 
 Without ``--model`` the start is the baseline (gravity, linear_elasticity, rayleigh_damping,
 pneumatic_actuation) at the registry's start values for the bag's robot description (geometric
 actuation gains). Each ``--add`` effect is added (seeded from the data where it can be: sensor
-offsets from the mean error, misalignment from the best rotation). The fit (equation error, then
+offsets from the mean error, misalignment from the best rotation). Each ``--add-term`` adds a
+generalized-force term of the contract's vocabulary to the generic ``residual_force`` effect, its
+coefficient started at the equation-error estimate, so that the error can be watched falling
+before the physics is written (``soft-new-effect`` then makes a proper effect module of it). The
+fit (equation error, then
 output error, see ``soft_model.sysid.fit``) is written to MODEL.yaml with a ``fit:`` section:
 figures of the fit per bag, parameter standard errors, strong correlations and warnings.
 
@@ -123,6 +128,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("bags", nargs="+", help="contract bags (directories or .mcap/.db3 files)")
     ap.add_argument("--model", help="start model file (default: the baseline at start values)")
     ap.add_argument("--add", action="append", default=[], metavar="EFFECT", help="effect to add (repeatable)")
+    ap.add_argument(
+        "--add-term",
+        action="append",
+        default=[],
+        metavar="'JOINT: TERM'",
+        help="generalized-force term of the residual_force effect, e.g. 'link1_curvature_x: qd*abs(qd)' "
+        "(repeatable; the terms soft-diagnose lists under residual)",
+    )
     ap.add_argument("--out", required=True, help="model file to write")
     ap.add_argument("--description", help="robot description YAML when the bags have none")
     ap.add_argument("--workers", type=int, default=None, help="processes for the Jacobian (default: 2)")
@@ -150,6 +163,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         exps, desc = load_experiments(args.bags, desc)
         model, _ = start_model(desc, args.model)
         model = add_effects(model, args.add, exps)
+        typical: dict[str, float] = {}
+        if args.add_term:
+            from soft_model.sysid.residual import add_terms
+
+            seeded = add_terms(model, args.add_term, exps, args.f_s)
+            model, typical = seeded.model, seeded.typical
     except (BagError, ValueError, OSError) as exc:
         return _die(str(exc))
     fixed = list(args.fix)
@@ -166,6 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         max_nfev=args.max_nfev,
         fixed=fixed_names,
         n_workers=args.workers if args.workers is not None else default_workers(),
+        typical=tuple(typical.items()),
     )
     bar = _Bar("soft-identify", args.quiet)
     try:
@@ -178,7 +198,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     section["per_bag"] = _per_bag_figures(res.model, exps, args.f_s)
     section["fixed"] = list(fixed_names)
     section["start_model"] = args.model or "baseline at start values"
-    section["added"] = list(args.add)
+    section["added"] = list(args.add) + [f"residual_force: {t}" for t in args.add_term]
     try:
         save_model_file(args.out, ModelFile.from_model(res.model, section))
     except (ValueError, OSError) as exc:
