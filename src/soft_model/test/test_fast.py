@@ -1,4 +1,4 @@
-"""The compiled fast path (core/fast.py) against the Python path, and the one trapezoid stepper.
+"""The compiled fast path (core/compiled/) against the Python path, and the one trapezoid stepper.
 
 - for every combination of library effects: xdot and the Newton matrix of the kernels equal
   ``model.evaluate`` / ``model.newton_jacobian`` to ~1e-10 on random states (both spatial schemes);
@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from soft_model.core import fast
+from soft_model.core.compiled import evaluate as compiled_eval
 from soft_model.core.description import trunk_description
 from soft_model.core.dynamics import SpatialSettings
 from soft_model.core.integrate import TimeSettings, TrapezoidStepper, simulate
@@ -60,7 +61,7 @@ def test_fast_evaluate_and_jacobian_equal_the_python_path(names, scheme):
         Kg = gravity_stiffness(model, ws) if "gravity" in names else None
         Jref = newton_jacobian(model, ws, None, Kg)
         Hinv = np.zeros((model.nx, model.nx))
-        fast._newton_matrix(st._B, st._E, st._P, model.nq, model.n_bellows, model.nx, 0.0, x,
+        compiled_eval.newton_matrix(st._B, st._E, st._P, model.nq, model.n_bellows, model.nx, 0.0, x,
                             st._use_kg, st._W, Hinv)  # fmt: skip
         scale = np.max(np.abs(Jref))
         np.testing.assert_allclose(st.J, Jref, rtol=1e-7, atol=1e-9 * scale)
@@ -87,7 +88,7 @@ def test_friction_states_in_the_smooth_region_equal_the_python_path():
         e = rng.normal(size=model.nx)
         d = np.zeros(model.nx)
         W = st._W
-        assert fast._newton_solve(st._B, st._E, st._P, model.nq, model.n_bellows, model.nx, half, x,
+        assert compiled_eval.newton_solve(st._B, st._E, st._P, model.nq, model.n_bellows, model.nx, half, x,
                                   False, W, e, d)  # fmt: skip
         d_ref = np.linalg.solve(np.eye(model.nx) - half * Jref, e)
         np.testing.assert_allclose(d, d_ref, rtol=1e-7, atol=1e-9)

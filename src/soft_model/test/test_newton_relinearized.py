@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from soft_model.core import fast
+from soft_model.core.compiled import evaluate as compiled_eval
 from soft_model.core.dynamics import SpatialSettings
 from soft_model.core.effects import REGISTRY
 from soft_model.core.effects.base import (
@@ -76,11 +77,11 @@ def test_schur_solve_equals_the_full_newton_matrix(names):
         st.evaluate(0.3, x, u, out)
         Kg = gravity_stiffness(model, ws) if "gravity" in names else None
         if Kg is not None:
-            st._W[14][:] = Kg
+            st._W.Kg[:] = Kg
         J = newton_jacobian(model, ws, None, Kg)
         e = rng.normal(size=model.nx)
         ref = np.linalg.solve(np.eye(model.nx) - half * J, e)
-        assert fast._newton_solve(st._B, st._E, st._P, model.nq, model.n_bellows, model.nx, half, x,
+        assert compiled_eval.newton_solve(st._B, st._E, st._P, model.nq, model.n_bellows, model.nx, half, x,
                                   Kg is not None, st._W, e, d)  # fmt: skip
         np.testing.assert_allclose(d, ref, rtol=1e-7, atol=1e-9 * np.max(np.abs(ref)))
 

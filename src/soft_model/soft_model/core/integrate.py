@@ -34,14 +34,17 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import fast as _fast
+from .compiled import evaluate as _ev
+from .compiled import step as _step
+from .compiled.buffers import make_buffers
+from .compiled.linalg import inverse, solve_dense
+from .compiled.pack import Packed, pack, pack_partial
 from .model import (
     ModelWorkspace,
     SoftModel,
     assemble_newton_jacobian,
     evaluate,
     gravity_stiffness,
-    inverse,
     newton_jacobian,
 )
 
@@ -294,11 +297,11 @@ def _trapezoid(
     return Xo, info
 
 
-def _packed(model: SoftModel, ws: ModelWorkspace) -> _fast.Packed | None:
-    """``fast.pack(model)``, cached on the workspace (repeated short ``simulate`` calls reuse it)."""
-    cache = getattr(ws, "_fast_packed", None)
+def _packed(model: SoftModel, ws: ModelWorkspace) -> Packed | None:
+    """``compiled.pack.pack(model)``, cached on the workspace (repeated short ``simulate`` calls reuse it)."""
+    cache = ws._fast_packed
     if cache is None or cache[0] is not model:
-        cache = (model, _fast.pack(model))
+        cache = (model, pack(model))
         ws._fast_packed = cache
     return cache[1]
 
@@ -349,7 +352,6 @@ class TrapezoidStepper:
         self.J = np.zeros((nx, nx))
         self.Hinv = np.eye(nx)
         self._eye = np.eye(nx)
-        self._Kg = np.zeros((model.nq, model.nq))
         self._base = np.zeros(nx)
         self._w = np.zeros(nx)
         self._e = np.zeros(nx)
@@ -370,19 +372,16 @@ class TrapezoidStepper:
                 f"(effects: {', '.join(model.names)})"
             )
         self.fast = packed is not None
-        self._hyb = None
+        self._hyb: tuple[Packed | None, list] | None = None
+        self._W = make_buffers(self.ws, self.J)
+        self._Kg = self._W.Kg
         if not self.fast and self._relin:
-            sub, others = _fast.pack_partial(model)
-            if sub is not None:
-                sl = model.state_slices
-                py_dyn = [(e, sl.get(n, slice(0, 0))) for n, e in model.all_effects()
-                          if e.kind == "dynamics" and n in others]  # fmt: skip
-                nq = model.nq
-                self._hyb = (sub, py_dyn, np.zeros((nq, nq)), np.zeros((nq, nq)), np.zeros((nq, nq)),
-                             np.zeros(nq), np.zeros(nq))  # fmt: skip
+            sub, others = pack_partial(model)
+            sl = model.state_slices
+            py_dyn = [(e, sl.get(n, slice(0, 0))) for n, e in model.all_effects()
+                      if e.kind == "dynamics" and n in others]  # fmt: skip
+            self._hyb = (sub, py_dyn)
         if packed is not None:
-            fb = _fast.FastBuffers(model.nq, model.n_bellows, nx)
-            self._W = _fast.buffers_tuple(self.ws, fb, self.J)
             self._B = packed.body
             self._E = packed.E
             self._P = packed.P
@@ -393,7 +392,7 @@ class TrapezoidStepper:
         """dx/dt at (t, x, u) into out (nx,), on the stepper's path; the workspace holds this state."""
         if self.fast:
             m = self.model
-            _fast._eval_t(self._B, self._E, self._P, m.nq, m.n_bellows, float(t), x, u, self._W, out)
+            _ev.evaluate(self._B, self._E, self._P, m.nq, m.n_bellows, float(t), x, u, self._W, out)
         else:
             out[:] = evaluate(self.model, self.ws, t, x, u)
         return out
@@ -475,12 +474,12 @@ class TrapezoidStepper:
         if self.fast:
             m = self.model
             if self._relin:
-                it = _fast.step_relinearized(
+                it = _step.step_relinearized(
                     self._B, self._E, self._P, m.nq, m.n_bellows, m.nx, t1, h, u, self.x, self.f, self.scale,
                     self._tol, self._max_it, rebuild, self._use_kg, self._W, self.stats,
                 )  # fmt: skip
             else:
-                it = _fast.step_kernel(
+                it = _step.step_kernel(
                     self._B, self._E, self._P, m.nq, m.n_bellows, m.nx, t1, h, u, self.x, self.f, self.scale,
                     self._tol, self._max_it, rebuild, self._use_kg, self.Hinv, self._W, self.stats,
                 )  # fmt: skip
@@ -502,16 +501,13 @@ class TrapezoidStepper:
             return newton_jacobian(self.model, self.ws, self.J, self._Kg if self._use_kg else None)
         m, ws = self.model, self.ws
         nq, nx = m.nq, m.nx
-        packed, py_dyn, K, D, Kt, tmp, q2 = self._hyb
-        d = ws.dyn
+        packed, py_dyn = self._hyb
+        K, D = self._W.K, self._W.D
         if packed is not None:
-            _fast._stiffness_damping(
-                m.body.lengths, packed.E, packed.P, nq, ws.x, d.C, d.J_tip, d.Jd_tip, K, D, Kt, tmp, q2,
-                self._use_kg, self._Kg,
-            )  # fmt: skip
+            _ev.stiffness_damping(packed.body, packed.E, packed.P, nq, ws.x, self._use_kg, self._W)
         else:
             K[:] = self._Kg if self._use_kg else 0.0
-            D[:] = d.C
+            D[:] = ws.dyn.C
         ctx = ws.ctx
         x = ws.x
         for e, s in py_dyn:
@@ -542,7 +538,7 @@ class TrapezoidStepper:
         """(I - h/2 J)^-1 e with J the Newton matrix at the last evaluated state (Python path of
         ``newton="relinearized"``; the gravity stiffness is the one of the last rebuild)."""
         self._python_jacobian()
-        return _fast.solve_dense(self.J, 0.5 * h, np.ascontiguousarray(e, dtype=float))
+        return solve_dense(self.J, 0.5 * h, np.ascontiguousarray(e, dtype=float))
 
     def _residual(self, w: np.ndarray, base: np.ndarray, fw: np.ndarray, half: float, rtol: float,
                   atol: float) -> float:
@@ -649,7 +645,7 @@ class TrapezoidStepper:
             while i0 < n:
                 i1 = min(n, i0 + chunk)
                 try:
-                    bad = _fast.run_kernel(
+                    bad = _step.run_kernel(
                         self._B, self._E, self._P, m.nq, m.n_bellows, nx, t_grid, Ug, X, Fd, i0, i1, self.n,
                         self.x, self.f, self.scale, self._tol, self._max_it, self._every, self._use_kg,
                         self.Hinv, self._W, self.stats, self._relin,

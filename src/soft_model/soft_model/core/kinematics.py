@@ -32,7 +32,7 @@ from numba import njit
 from .lie import rodrigues_coeffs, rodrigues_coeffs_ds
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .dynamics import Body
+    from .body import Body
 
 # joint-axis matrix J* (eq. 3.16): d xi / d (eps, kx, ky); columns map to rows (5, 1, 0) with sign (+, +, -)
 JSTAR = np.array(

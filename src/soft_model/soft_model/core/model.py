@@ -26,10 +26,11 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
-from numba import njit
 
+from .body import Body, SpatialSettings, Workspace
+from .compiled.linalg import accelerations, inverse
 from .description import RobotDescription
-from .dynamics import Body, SpatialSettings, Workspace, _sweep_no_c, lagrangian
+from .dynamics import _sweep_no_c, lagrangian
 from .effects import REGISTRY, DeclaredPayload, EffectBase, EvalContext
 
 _KIND_ORDER = {"input": 0, "dynamics": 1, "measurement": 2}
@@ -329,28 +330,12 @@ def evaluate(model: SoftModel, ws: ModelWorkspace, t: float, x: np.ndarray, u: n
     F = evaluate_forces(model, ws, t, x, u)
     xd = ws.xdot
     xd[:nq] = ws.x[nq : 2 * nq]
-    _accelerations(ws.M_total, F, ws.dyn.C, ws.x, nq, xd)
+    accelerations(ws.M_total, F, ws.dyn.C, ws.x, nq, xd)
     ctx = ws.ctx
     for e, s in ws._stateful:
         ctx.z = ws.x[s]
         xd[s] = e.state_rate(ctx)
     return xd
-
-
-@njit(cache=True)
-def _accelerations(
-    M: np.ndarray, F: np.ndarray, C: np.ndarray, x: np.ndarray, nq: int, xd: np.ndarray
-) -> None:
-    """xd[nq:2nq] = M^-1 (F - C qd) with qd = x[nq:2nq] (compiled: no Python overhead per call)."""
-    qd = x[nq : 2 * nq]
-    b = F - C @ qd
-    xd[nq : 2 * nq] = np.linalg.solve(M, b)
-
-
-@njit(cache=True)
-def inverse(A: np.ndarray) -> np.ndarray:
-    """Compiled np.linalg.inv for the small dense matrices of the integrator, (n, n)."""
-    return np.linalg.inv(A)
 
 
 def rhs(model: SoftModel, ws: ModelWorkspace, t: float, x: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -430,7 +415,7 @@ def gravity_stiffness(model: SoftModel, ws: ModelWorkspace, out: np.ndarray | No
     if "gravity" not in model.effects:
         K[:] = 0.0
         return K
-    if getattr(ws, "dyn2", None) is None:
+    if ws.dyn2 is None:
         ws.dyn2 = Workspace(model.body)
     q = ws.x[:nq]
     fg0 = ws.dyn.fg
