@@ -84,14 +84,15 @@ def _stop(p: subprocess.Popen) -> None:
 
 def bench_core(seconds: float) -> dict[str, Any]:
     """Stepper alone: RTF at 500 Hz and 1 kHz (after a JIT warm-up)."""
-    from soft_model.ros.plant_node import TrapezoidStepper
+    from soft_model.core.integrate import TimeSettings, TrapezoidStepper
     from soft_model.tools.modelfile import load_model_file
 
     model = load_model_file(ROOT / "config" / "plant_model.yaml").build()
     out = {}
     u = np.array([40e3, 0.0, 10e3])
     for rate in (500.0, 1000.0):
-        s = TrapezoidStepper(model, model.initial_state(np.zeros(model.nq)), np.zeros(3), 1.0 / rate, 5)
+        s = TrapezoidStepper(model, TimeSettings(f_s=rate))
+        s.reset(0.0, model.initial_state(np.zeros(model.nq)), np.zeros(3))
         for _ in range(50):
             s.step(u)
         n = int(seconds * rate)
