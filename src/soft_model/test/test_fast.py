@@ -3,19 +3,27 @@
 - for every combination of library effects: xdot and the Newton matrix of the kernels equal
   ``model.evaluate`` / ``model.newton_jacobian`` to ~1e-10 on random states (both spatial schemes);
 - a model with an effect that has no ``compiled_params`` falls back to the Python path;
+- ``core/compiled/dispatch.py`` is what ``tools/generate_dispatch`` writes from the registry, and an
+  effect registered at run time with kernels of its own falls back to the Python path, saying to
+  regenerate it (its generic ``compiled_linear`` form runs compiled at once, with the same result);
 - ``simulate`` gives the same trajectory on both paths;
 - stepping ``TrapezoidStepper`` as the plant does equals ``simulate`` on the same grid.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import ClassVar
+
 import numpy as np
 import pytest
+from numba import njit
 
 from soft_model.core import fast
 from soft_model.core.compiled import evaluate as compiled_eval
 from soft_model.core.description import trunk_description
 from soft_model.core.dynamics import SpatialSettings
+from soft_model.core.effects.base import CompiledKernels, EffectBase, check_keys, compiled_linear, per_link
 from soft_model.core.integrate import TimeSettings, TrapezoidStepper, simulate
 from soft_model.core.model import build_model, evaluate, gravity_stiffness, newton_jacobian
 from test_effects import _params, _state, _two_link
@@ -95,8 +103,6 @@ def test_friction_states_in_the_smooth_region_equal_the_python_path():
 
 
 def test_effect_without_compiled_params_falls_back_to_python(monkeypatch):
-    from dataclasses import dataclass
-
     from soft_model.core.effects import REGISTRY
     from soft_model.core.effects.rayleigh_damping import RayleighDamping
 
@@ -163,3 +169,102 @@ def test_stepper_plant_style_equals_simulate(use_fast):
     # re-anchoring keeps the time and restarts the Newton matrix
     stepper.reset(stepper.t, x0, U[0])
     assert stepper.t == pytest.approx(0.6) and stepper.n == 0
+
+
+def test_dispatch_is_generated_from_the_registry():
+    from soft_model.tools.generate_dispatch import TARGET, generate_source
+
+    assert TARGET.read_text() == generate_source(), (
+        "core/compiled/dispatch.py is stale: run python -m soft_model.tools.generate_dispatch"
+    )
+
+
+@njit
+def _spring_force(Pe, s, t, x, nq, nb, B, W):
+    for a in range(nq):
+        W.F[a] -= Pe[a] * x[a]
+
+
+@njit
+def _spring_stiffness(Pe, x, nq, B, W):
+    for a in range(nq):
+        W.K[a, a] += Pe[a]
+
+
+_SPRING = CompiledKernels(force=_spring_force, stiffness=_spring_stiffness)
+
+
+@dataclass(frozen=True, eq=False)
+class _JointSpring(EffectBase):
+    """A new library-style effect: force -k q per joint, with compiled kernels of its own."""
+
+    name: ClassVar[str] = "joint_spring"
+    theta_fields: ClassVar[tuple[str, ...]] = ("k",)
+    linear_fields: ClassVar[tuple[str, ...]] = ("k",)
+    compiled: ClassVar[CompiledKernels] = _SPRING
+    k: np.ndarray = None
+
+    @classmethod
+    def from_params(cls, desc, params):
+        check_keys(cls.name, params, ("k",))
+        return cls(**cls.dims(desc), k=per_link(cls.name, "k", params["k"], desc.n_links, inner=3, lo=0.0))
+
+    @classmethod
+    def initial_guess(cls, desc):
+        return cls.from_params(desc, {"k": [[1.0, 1e-3, 1e-3]] * desc.n_links})
+
+    def to_params(self):
+        return {"k": self.k.tolist()}
+
+    def force(self, ctx):
+        return -self.k.ravel() * ctx.q
+
+    def force_jacobians(self, ctx):
+        return np.diag(self.k.ravel()), np.zeros((self.nq, self.nq))
+
+    def compiled_params(self):
+        return _SPRING, self.k.ravel()
+
+
+@dataclass(frozen=True, eq=False)
+class _JointSpringLinear(_JointSpring):
+    """The same physics through the generic form, which the generated dispatcher always knows."""
+
+    name: ClassVar[str] = "joint_spring_linear"
+
+    def compiled_params(self):
+        return compiled_linear(np.diag(self.k.ravel()))
+
+
+def test_effect_registered_at_run_time_falls_back_with_a_message_or_runs_generic(monkeypatch):
+    from soft_model.core.effects import REGISTRY
+    from soft_model.tools.generate_dispatch import generate_source, library_kernels
+
+    monkeypatch.setitem(REGISTRY, "joint_spring", _JointSpring)
+    monkeypatch.setitem(REGISTRY, "joint_spring_linear", _JointSpringLinear)
+    desc = _two_link()
+    p = _params(desc)
+    k = {"k": [[3.0, 2e-3, 1e-3], [2.0, 1e-3, 3e-3]]}
+    base = {n: p[n] for n in COMBOS[0]}
+    own = build_model(desc, {**base, "joint_spring": k}, SpatialSettings(12))
+    generic = build_model(desc, {**base, "joint_spring_linear": k}, SpatialSettings(12))
+    st = TrapezoidStepper(own)
+    assert not st.fast and "generate_dispatch" in st.why_python and "joint_spring" in st.why_python
+    with pytest.raises(ValueError, match="generate_dispatch"):
+        TrapezoidStepper(own, TimeSettings(fast=True))
+    assert TrapezoidStepper(generic).fast
+    # regenerating with the new kernels gives them the next code and leaves the library's as they are
+    lib = library_kernels()
+    src = generate_source(lib + [_SPRING])
+    key = ("test_fast._spring_force", "", "test_fast._spring_stiffness", "", "", "", "")
+    assert f"    {key!r}: {len(lib) + 1}," in src
+    assert all(line in src for line in generate_source(lib).splitlines() if line.startswith("    ('"))
+    # the Python path of the new effect and the compiled generic form integrate the same physics
+    t_u = np.array([0.0, 0.3])
+    U = np.full((2, own.n_bellows), 2e4)
+    x0 = own.initial_state(np.array([0.01, 3.0, -2.0, 0.0, 1.0, 2.0]))
+    t_out = np.linspace(0.0, 0.3, 7)
+    r_own = simulate(own, t_u, U, x0, t_out, TimeSettings(f_s=200.0))
+    r_gen = simulate(generic, t_u, U, x0, t_out, TimeSettings(f_s=200.0))
+    assert r_own.info["path"] == "python" and r_gen.info["path"] == "fast"
+    np.testing.assert_allclose(r_own.x, r_gen.x, rtol=1e-8, atol=1e-8 * np.max(np.abs(r_gen.x)))

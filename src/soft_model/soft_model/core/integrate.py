@@ -38,7 +38,7 @@ from .compiled import evaluate as _ev
 from .compiled import step as _step
 from .compiled.buffers import make_buffers
 from .compiled.linalg import inverse, solve_dense
-from .compiled.pack import Packed, pack, pack_partial
+from .compiled.pack import Packed, pack, pack_partial, why_not_compiled
 from .model import (
     ModelWorkspace,
     SoftModel,
@@ -83,8 +83,9 @@ class TimeSettings:
         ref_rtol, ref_atol: tolerances of the reference.
         gravity_stiffness: add d f_g/dq (forward differences of the sweep, nq sweeps without C)
             to the Newton matrix whenever it is rebuilt: fewer Newton iterations on long arms.
-        fast: the compiled path (``core/fast.py``): None = whenever every effect of the model
-            has ``compiled_params`` (else the Python path), True = required, False = never.
+        fast: the compiled path (``core/compiled``): None = whenever every effect of the model
+            runs compiled (``compiled_params`` with kernels the generated dispatcher knows; else the
+            Python path, ``SimResult.info["why_python"]`` says why), True = required, False = never.
         max_halvings: ``TrapezoidStepper.step`` (the nodes' stepping) retries a step whose
             Newton iteration diverged (non-finite iterate or singular matrix) as two half steps
             (pressures interpolated linearly), recursively down to 2^-max_halvings of the step;
@@ -322,7 +323,7 @@ class TrapezoidStepper:
     previous step. Newton stops when |e_k| <= atol + rtol max(|w_k|, max_t |x_k|) for all k.
 
     With every effect from the library (``compiled_params``) the step runs compiled
-    (``core/fast.py``: one kernel call per step, ``run`` loops in the kernel; no array is
+    (``core/compiled``: one kernel call per step, ``run`` loops in the kernel; no array is
     allocated per step at the Python level); otherwise on the Python path (``model.evaluate``),
     with the same results to round-off.
 
@@ -363,15 +364,17 @@ class TrapezoidStepper:
         self._u = np.zeros(model.n_bellows)  # pressures of the current state (for half steps)
         self._max_it = int(st.max_newton)
         self._every = int(st.jacobian_every)
-        self._use_kg = bool(st.gravity_stiffness) and "gravity" in model.effects
+        self._use_kg = bool(st.gravity_stiffness) and model.has_sweep_gravity
         self._relin = st.newton == "relinearized"
         packed = None if st.fast is False else _packed(model, self.ws)
         if st.fast is True and packed is None:
             raise ValueError(
-                "time.fast: got True, expected a model whose effects all have compiled_params "
-                f"(effects: {', '.join(model.names)})"
+                "time.fast: got True, expected a model whose effects all run compiled "
+                f"({why_not_compiled(model)})"
             )
         self.fast = packed is not None
+        # why the model runs on the Python path ('' on the compiled one, or when told fast=False)
+        self.why_python = "" if self.fast or st.fast is False else why_not_compiled(model)
         self._hyb: tuple[Packed | None, list] | None = None
         self._W = make_buffers(self.ws, self.J)
         self._Kg = self._W.Kg
@@ -697,6 +700,7 @@ class TrapezoidStepper:
             "jacobian_refreshes": int(self.stats[3]),
             "halved_steps": int(self.halved),
             "path": "fast" if self.fast else "python",
+            "why_python": self.why_python,
         }
 
 

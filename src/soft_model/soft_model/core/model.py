@@ -77,6 +77,11 @@ class SoftModel:
         """The active effect ``name`` (KeyError if absent)."""
         return self.effects[name]
 
+    @property
+    def has_sweep_gravity(self) -> bool:
+        """Whether an active effect's force is -f_g of the sweep (its stiffness is d f_g/dq)."""
+        return any(e.sweep_gravity for e in self.effects.values())
+
     def has(self, name: str) -> bool:
         """Whether ``name`` is an active effect."""
         return name in self.effects
@@ -196,10 +201,12 @@ def build_model(
             )
         built[name] = REGISTRY[name].from_params(desc, {} if params is None else params)
     replaced: dict[str, EffectBase] = {}
-    if "hyperelastic_stiffening" in built and "linear_elasticity" in built:
-        replaced["linear_elasticity"] = built.pop("linear_elasticity")
+    for e in list(built.values()):
+        for r in e.replaces:
+            if r in built:
+                replaced[r] = built.pop(r)
     internal: tuple[EffectBase, ...] = ()
-    if desc.payload_mass > 0.0 and "tip_payload" not in built:
+    if desc.payload_mass > 0.0 and not any(e.carries_declared_payload for e in built.values()):
         internal = (DeclaredPayload.from_description(desc),)
     n_inputs = sum(1 for e in built.values() if e.kind == "input")
     if n_inputs > 1:
@@ -408,11 +415,12 @@ def assemble_newton_jacobian(
 def gravity_stiffness(model: SoftModel, ws: ModelWorkspace, out: np.ndarray | None = None) -> np.ndarray:
     """d f_g / d q (nq, nq) at the last evaluated q, by forward differences of the sweep (symmetrized).
 
-    Zero when the model has no ``gravity`` effect. Uses a second dynamics workspace (``ws.dyn2``).
+    Zero when no effect of the model takes its force from the sweep's f_g (``sweep_gravity``).
+    Uses a second dynamics workspace (``ws.dyn2``).
     """
     nq = model.nq
     K = np.zeros((nq, nq)) if out is None else out
-    if "gravity" not in model.effects:
+    if not model.has_sweep_gravity:
         K[:] = 0.0
         return K
     if ws.dyn2 is None:
@@ -431,11 +439,12 @@ def gravity_stiffness(model: SoftModel, ws: ModelWorkspace, out: np.ndarray | No
 
 
 def output(model: SoftModel, q: np.ndarray) -> np.ndarray:
-    """Measured configuration y from the true q ((nq,) or (T, nq)): misalignment, then bias."""
+    """Measured configuration y from the true q ((nq,) or (T, nq)): the measurement effects in
+    ``output_order`` (misalignment, then bias)."""
     y = np.asarray(q, dtype=float)
     for e in sorted(
         [e for e in model.effects.values() if e.kind == "measurement"],
-        key=lambda e: 0 if e.name == "sensor_misalignment" else 1,
+        key=lambda e: e.output_order,
     ):
         y = e.measure(y)
     return y
@@ -446,7 +455,7 @@ def output_inverse(model: SoftModel, y: np.ndarray) -> np.ndarray:
     q = np.asarray(y, dtype=float)
     for e in sorted(
         [e for e in model.effects.values() if e.kind == "measurement"],
-        key=lambda e: 0 if e.name == "sensor_misalignment" else 1,
+        key=lambda e: e.output_order,
         reverse=True,
     ):
         q = e.unmeasure(q)

@@ -62,6 +62,7 @@ class Buffers(NamedTuple):
     piv: np.ndarray  # (nq,) int64 LU pivots
     r: np.ndarray  # (nq,) Schur right-hand side
     d: np.ndarray  # (nx,) Newton correction
+    col: np.ndarray  # (nq,) d force / d z_b of one joint state (CompiledKernels.joint_state)
 
 
 def body_arrays(body: Any) -> BodyArrays:
@@ -83,5 +84,5 @@ def make_buffers(ws: Any, J: np.ndarray) -> Buffers:
         q2=np.zeros(nq), fg2=np.zeros(nq), M2=sq(), C2=sq(), g2=np.eye(4), J2=np.zeros((6, nq)),
         Jd2=np.zeros((6, nq)), scratch2=np.zeros((7, 6, nq)), zero=np.zeros(nq), J=J, base=np.zeros(nx),
         e=np.zeros(nx), fw=np.zeros(nx), w=np.zeros(nx), L=sq(), S=sq(), piv=np.zeros(nq, dtype=np.int64),
-        r=np.zeros(nq), d=np.zeros(nx),
+        r=np.zeros(nq), d=np.zeros(nx), col=np.zeros(nq),
     )  # fmt: skip

@@ -1,13 +1,15 @@
 """Physical effects of CONTRACT section 5 behind one Protocol (see docs/effects.md).
 
 ``REGISTRY`` maps each contract name to its class: one line per effect. Adding an effect is one
-module in this package plus one line here.
+module in this package plus one line here; if the module has compiled kernels (``compiled``),
+``python -m soft_model.tools.generate_dispatch`` then regenerates the compiled path's switch
+(``core/compiled/dispatch.py``; ``test/test_fast.py`` says when it is stale).
 """
 
 from __future__ import annotations
 
 from .actuator_lag import ActuatorLag
-from .base import Effect, EffectBase, EvalContext
+from .base import CompiledKernels, Effect, EffectBase, EvalContext
 from .coulomb_friction import CoulombFriction
 from .gravity import Gravity
 from .hyperelastic_stiffening import HyperelasticStiffening
@@ -37,6 +39,16 @@ REGISTRY: dict[str, type[EffectBase]] = {
     "residual_force": ResidualForce,
 }
 
+
+
+def internal_effects() -> tuple[type[EffectBase], ...]:
+    """Effects ``build_model`` adds by itself (not in a model file): the declared payload."""
+    return (DeclaredPayload,)
+
+
 BASELINE: tuple[str, ...] = ("gravity", "linear_elasticity", "rayleigh_damping", "pneumatic_actuation")
 
-__all__ = ["REGISTRY", "BASELINE", "Effect", "EffectBase", "EvalContext", "DeclaredPayload"]
+__all__ = [
+    "REGISTRY", "BASELINE", "Effect", "EffectBase", "EvalContext", "DeclaredPayload", "CompiledKernels",
+    "internal_effects",
+]  # fmt: skip

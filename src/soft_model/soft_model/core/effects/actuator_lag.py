@@ -13,9 +13,33 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+from numba import njit
 
 from ..description import RobotDescription
-from .base import CODE_LAG, EffectBase, EvalContext, check_keys, frozen_array, scalar
+from .base import CompiledKernels, EffectBase, EvalContext, check_keys, frozen_array, scalar
+
+
+@njit(cache=True)
+def lag_pressures(Pe, s, x, u, nb, p):  # noqa: ANN001, ANN201 - numba kernel
+    """The chamber pressures are the states p = x[s : s + nb]."""
+    for k in range(nb):
+        p[k] = x[s + k]
+
+
+@njit(cache=True)
+def lag_rate(Pe, s, t, x, u, nq, nb, W, xd):  # noqa: ANN001, ANN201 - numba kernel
+    """dp/dt = (u - p) / T, Pe = (T,)."""
+    for k in range(nb):
+        xd[s + k] = (u[k] - x[s + k]) / Pe[0]
+
+
+@njit(cache=True)
+def lag_decay(Pe):  # noqa: ANN001, ANN201 - numba kernel
+    """d pdot_k / d p_k = -1 / T."""
+    return -1.0 / Pe[0]
+
+
+LAG = CompiledKernels(pressures=lag_pressures, rate=lag_rate, input_decay=lag_decay)
 
 
 @dataclass(frozen=True, eq=False)
@@ -29,6 +53,7 @@ class ActuatorLag(EffectBase):
     name: ClassVar[str] = "actuator_lag"
     kind: ClassVar[str] = "input"
     theta_fields: ClassVar[tuple[str, ...]] = ("time_constant",)
+    compiled: ClassVar[CompiledKernels] = LAG
 
     time_constant: np.ndarray = None  # type: ignore[assignment]
 
@@ -52,9 +77,9 @@ class ActuatorLag(EffectBase):
         """T in [1e-4, 10] s."""
         return np.full(1, 1e-4), np.full(1, 10.0)
 
-    def compiled_params(self) -> tuple[int, np.ndarray]:
-        """Fast path: (T,)."""
-        return CODE_LAG, np.array([float(self.time_constant)])
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray]:
+        """Compiled path: (T,)."""
+        return LAG, np.array([float(self.time_constant)])
 
     def n_states(self) -> int:
         """p: one per bellow."""

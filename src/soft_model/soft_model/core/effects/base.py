@@ -20,9 +20,10 @@ import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, ClassVar, Protocol, runtime_checkable
+from typing import Any, ClassVar, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
+from numba import njit
 
 from ..description import RobotDescription
 
@@ -55,10 +56,24 @@ class EvalContext:
 
 @runtime_checkable
 class Effect(Protocol):
-    """What the model needs from an effect (see docs/effects.md)."""
+    """What the model, the compiled path and identification need from an effect (docs/effects.md).
+
+    Every member is declared here; ``EffectBase`` gives each optional one its default (shown in
+    the comments), so callers never look a hook up with ``getattr``.
+    """
 
     name: ClassVar[str]
-    kind: ClassVar[str]
+    kind: ClassVar[str]  # "dynamics" | "input" | "measurement"
+    theta_fields: ClassVar[tuple[str, ...]]  # default ()
+    linear_fields: ClassVar[tuple[str, ...]]  # default ()
+    has_added_mass: ClassVar[bool]  # default False: added_mass returns a matrix
+    has_potential: ClassVar[bool]  # default False: potential returns the energy
+    has_path_states: ClassVar[bool]  # default False: path_states gives the states along a path
+    replaces: ClassVar[tuple[str, ...]]  # default (): effects this one supersedes when both are given
+    output_order: ClassVar[int]  # default 0: order of the measurement effects in output()
+    sweep_gravity: ClassVar[bool]  # default False: its force is -f_g of the sweep (gravity stiffness)
+    carries_declared_payload: ClassVar[bool]  # default False: it honours robot.payload_mass itself
+    compiled: ClassVar[CompiledKernels | None]  # default None: kernels of the compiled path
 
     @classmethod
     def from_params(cls, desc: RobotDescription, params: Mapping[str, Any]) -> Effect: ...
@@ -69,16 +84,60 @@ class Effect(Protocol):
     def with_theta(self, theta: np.ndarray) -> Effect: ...
     def theta_names(self) -> list[str]: ...
     def bounds(self) -> tuple[np.ndarray, np.ndarray]: ...
-    def n_states(self) -> int: ...
-    def initial_states(self, ctx: EvalContext) -> np.ndarray: ...
-    def force(self, ctx: EvalContext) -> np.ndarray: ...
-    def force_jacobians(self, ctx: EvalContext) -> tuple[np.ndarray, np.ndarray]: ...
-    def added_mass(self, ctx: EvalContext) -> np.ndarray | None: ...
-    def state_rate(self, ctx: EvalContext) -> np.ndarray: ...
-    def regressor(self, ctx: EvalContext) -> np.ndarray | None: ...
     def linear_mask(self) -> np.ndarray: ...
-    def potential(self, ctx: EvalContext) -> float | None: ...
-    def measure(self, q: np.ndarray) -> np.ndarray: ...
+    def bind(self, effects: Mapping[str, Any]) -> Effect: ...  # default: self
+    def n_states(self) -> int: ...  # default 0
+    def initial_states(self, ctx: EvalContext) -> np.ndarray: ...  # default zeros
+    def state_rate(self, ctx: EvalContext) -> np.ndarray: ...  # default zeros
+    def state_jacobians(self, ctx: EvalContext) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None: ...
+    def force_state_jacobian(self, ctx: EvalContext) -> np.ndarray | None: ...  # default None
+    def path_states(self, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray | None: ...
+    def start_grid(self, q: np.ndarray) -> list[np.ndarray]: ...  # default []: no start grid
+    def pressures(self, ctx: EvalContext) -> np.ndarray: ...  # input effects; default ctx.u
+    def force(self, ctx: EvalContext) -> np.ndarray: ...  # default zeros
+    def force_jacobians(self, ctx: EvalContext) -> tuple[np.ndarray, np.ndarray]: ...  # default zeros
+    def input_jacobian(self, ctx: EvalContext) -> np.ndarray | None: ...  # default None
+    def added_mass(self, ctx: EvalContext) -> np.ndarray | None: ...  # default None
+    def regressor(self, ctx: EvalContext) -> np.ndarray | None: ...  # default None
+    def potential(self, ctx: EvalContext) -> float | None: ...  # default None
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray] | None: ...  # default None
+    def measure(self, q: np.ndarray) -> np.ndarray: ...  # default identity
+    def unmeasure(self, y: np.ndarray) -> np.ndarray: ...  # default identity
+
+
+# ----------------------------------------------------------------------------------------------
+# the compiled path: an effect's numba kernels (composed into compiled/dispatch.py)
+# ----------------------------------------------------------------------------------------------
+
+
+class CompiledKernels(NamedTuple):
+    """The numba functions of one effect's compiled path (``@njit(cache=True)``, module level).
+
+    Every hook is optional (None). ``Pe`` is the effect's slice of the flat parameters (what its
+    ``compiled_params`` returned), ``s`` the index of its first state in x (-1 without states),
+    ``B`` the body (``compiled.buffers.BodyArrays``), ``W`` the buffers (``compiled.buffers.Buffers``:
+    W.F, W.Mt, W.K, W.D, the sweep's W.fg, W.g_tip, W.J_tip, W.Jd_tip, chamber pressures W.p, scratch
+    W.tmp, W.Kt, W.q2), q = x[:nq], qd = x[nq:2nq]. ``tools/generate_dispatch.py`` writes the switch
+    over all registered kernel sets (``compiled/dispatch.py``).
+    """
+
+    force: Any = None  # force(Pe, s, t, x, nq, nb, B, W): W.F += force (and W.Mt += added mass)
+    rate: Any = None  # rate(Pe, s, t, x, u, nq, nb, W, xd): xd[s : s + n_states] = dz/dt
+    stiffness: Any = None  # stiffness(Pe, x, nq, B, W): W.K += -d force/dq, W.D += -d force/dqd
+    pressures: Any = None  # pressures(Pe, s, x, u, nb, p): input effects write the chamber pressures p
+    joint_state: Any = None  # joint_state(Pe, x, s, nq, b, col) -> (d zdot_b/d qd_b, d zdot_b/d z_b),
+    #   col (nq,) <- d force/d z_b: one state per joint whose rate depends on its own qd_b and z_b only
+    input_decay: Any = None  # input_decay(Pe) -> d pdot_k/d p_k (input effects with states p, diagonal)
+    input_gain: Any = None  # input_gain(Pe, a, k, nb) -> d force_a/d p_k
+
+
+def kernel_key(kernels: CompiledKernels) -> tuple[str, ...]:
+    """The identity of a kernel set: ``module.function`` of each hook ('' where absent)."""
+    out = []
+    for f in kernels:
+        py = getattr(f, "py_func", f)  # a numba dispatcher's Python function
+        out.append("" if f is None else f"{py.__module__}.{py.__qualname__}")
+    return tuple(out)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -174,20 +233,9 @@ def frozen_array(x: Any, shape: tuple[int, ...] | None = None) -> np.ndarray:
     return arr
 
 
-# ----------------------------------------------------------------------------------------------
-# codes of the compiled fast path (core/fast.py): what ``compiled_params`` of a library effect returns
-# ----------------------------------------------------------------------------------------------
-
-CODE_GRAVITY, CODE_ELASTIC, CODE_RADIAL, CODE_DAMPING = 1, 2, 3, 4
-CODE_ACTUATION, CODE_CREEP, CODE_PAYLOAD, CODE_LAG = 5, 6, 7, 8
-# generic forms any effect (also a user's) may return from compiled_params to run compiled
-CODE_LINEAR, CODE_TIP_WRENCH = 9, 10
-CODE_FRICTION = 11
-
-
 def compiled_linear(
     K: np.ndarray, D: np.ndarray | None = None, f0: np.ndarray | None = None
-) -> tuple[int, np.ndarray]:
+) -> tuple[CompiledKernels, np.ndarray]:
     """``compiled_params`` of a constant-coefficient force ``F = f0 - K q - D qd`` (K, D (nq, nq), f0 (nq,)).
 
     The effect's ``force`` must compute the same (its ``force_jacobians`` are (K, D))."""
@@ -200,12 +248,12 @@ def compiled_linear(
             f"compiled_linear: got K {K.shape}, D {D.shape}, f0 {f0.shape}, "
             "expected (nq, nq), (nq, nq), (nq,)"
         )
-    return CODE_LINEAR, np.concatenate([K.ravel(), D.ravel(), f0])
+    return LINEAR, np.concatenate([K.ravel(), D.ravel(), f0])
 
 
 def compiled_tip_wrench(
     moment: np.ndarray, force: np.ndarray, t_tab: np.ndarray, s_tab: np.ndarray, follower: bool = False
-) -> tuple[int, np.ndarray]:
+) -> tuple[CompiledKernels, np.ndarray]:
     """``compiled_params`` of a tip wrench ``F = J_tip^T (s(t) w_body)`` (no stiffness in the Newton matrix).
 
     moment, force (3,) [N m, N] in ``soft_base`` (a dead load, ``w_body = (R^T m, R^T f)``) or,
@@ -217,7 +265,7 @@ def compiled_tip_wrench(
         raise ValueError("compiled_tip_wrench: got bad t_tab/s_tab, expected equal lengths, increasing times")
     w = np.concatenate([np.asarray(moment, dtype=float).ravel(), np.asarray(force, dtype=float).ravel()])
     head = np.array([1.0 if follower else 0.0, *w, float(t_tab.size)])
-    return CODE_TIP_WRENCH, np.concatenate([head, t_tab, s_tab])
+    return TIP_WRENCH, np.concatenate([head, t_tab, s_tab])
 
 
 def tip_wrench_force(ctx: EvalContext, moment, force, t_tab, s_tab, follower: bool = False) -> np.ndarray:
@@ -229,6 +277,75 @@ def tip_wrench_force(ctx: EvalContext, moment, force, t_tab, s_tab, follower: bo
         R = ctx.ws.g_tip[:3, :3]
         m, f = R.T @ m, R.T @ f
     return s * (ctx.ws.J_tip[:3].T @ m + ctx.ws.J_tip[3:].T @ f)
+
+
+@njit(cache=True)
+def linear_force(Pe, s, t, x, nq, nb, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """F += f0 - K q - D qd, Pe = (K (nq*nq), D (nq*nq), f0 (nq))."""
+    F = W.F
+    n2 = nq * nq
+    for a in range(nq):
+        acc = Pe[2 * n2 + a]
+        for b in range(nq):
+            acc -= Pe[a * nq + b] * x[b] + Pe[n2 + a * nq + b] * x[nq + b]
+        F[a] += acc
+
+
+@njit(cache=True)
+def linear_stiffness(Pe, x, nq, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """K += K, D += D of ``linear_force``."""
+    n2 = nq * nq
+    for a in range(nq):
+        for b in range(nq):
+            W.K[a, b] += Pe[a * nq + b]
+            W.D[a, b] += Pe[n2 + a * nq + b]
+
+
+@njit(cache=True)
+def tip_wrench_kernel(Pe, s, t, x, nq, nb, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """F += J_tip^T s(t) w_body, Pe = (follower, m (3), f (3), n, t_tab (n), s_tab (n))."""
+    n = int(Pe[7])
+    tt = Pe[8 : 8 + n]
+    ss = Pe[8 + n : 8 + 2 * n]
+    if t <= tt[0]:
+        sc = ss[0]
+    elif t >= tt[n - 1]:
+        sc = ss[n - 1]
+    else:
+        lo = 0
+        hi = n - 1
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if tt[mid] <= t:
+                lo = mid
+            else:
+                hi = mid
+        a = (t - tt[lo]) / (tt[hi] - tt[lo])
+        sc = (1.0 - a) * ss[lo] + a * ss[hi]
+    g_tip = W.g_tip
+    J_tip = W.J_tip
+    wb = np.empty(6)
+    for r in range(3):
+        if Pe[0] != 0.0:
+            wb[r] = Pe[1 + r]
+            wb[3 + r] = Pe[4 + r]
+        else:
+            wb[r] = g_tip[0, r] * Pe[1] + g_tip[1, r] * Pe[2] + g_tip[2, r] * Pe[3]
+            wb[3 + r] = g_tip[0, r] * Pe[4] + g_tip[1, r] * Pe[5] + g_tip[2, r] * Pe[6]
+    for a in range(nq):
+        acc = 0.0
+        for r in range(6):
+            acc += J_tip[r, a] * wb[r]
+        W.F[a] += sc * acc
+
+
+LINEAR = CompiledKernels(force=linear_force, stiffness=linear_stiffness)
+TIP_WRENCH = CompiledKernels(force=tip_wrench_kernel)
+
+
+def generic_kernels() -> tuple[CompiledKernels, ...]:
+    """The generic forms any effect (also a user's, registered at run time) may return."""
+    return (LINEAR, TIP_WRENCH)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -252,6 +369,11 @@ class EffectBase:
     has_added_mass: ClassVar[bool] = False
     has_potential: ClassVar[bool] = False
     has_path_states: ClassVar[bool] = False  # True if ``path_states`` is implemented
+    replaces: ClassVar[tuple[str, ...]] = ()
+    output_order: ClassVar[int] = 0
+    sweep_gravity: ClassVar[bool] = False
+    carries_declared_payload: ClassVar[bool] = False
+    compiled: ClassVar[CompiledKernels | None] = None
 
     nq: int
     n_bellows: int
@@ -338,6 +460,15 @@ class EffectBase:
         """
         return None
 
+    def start_grid(self, q: np.ndarray) -> list[np.ndarray]:
+        """Start values (full theta vectors) of the nonlinear parameters for identification, spread
+        over the measured range q (T, nq); default: none (start from theta())."""
+        return []
+
+    def pressures(self, ctx: EvalContext) -> np.ndarray:
+        """Input effects: the chamber pressures [Pa] (n_bellows,) from ``ctx.u`` and ``ctx.z``; default u."""
+        return ctx.u
+
     # -- forces --------------------------------------------------------------------------------
     def force(self, ctx: EvalContext) -> np.ndarray:
         """Generalized force on the right-hand side, (nq,)."""
@@ -364,11 +495,12 @@ class EffectBase:
         """Energy [J] whose negative gradient is the conservative part of the force, or None."""
         return None
 
-    def compiled_params(self) -> tuple[int, np.ndarray] | None:
-        """(code, flat float parameters) for the compiled fast path (``core/fast.py``), or None.
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray] | None:
+        """(kernels, flat float parameters) for the compiled path (``core/compiled``), or None.
 
-        Only the library effects have one; None (the default, e.g. a user's new effect) makes the
-        model run on the Python path, with the same results.
+        None (the default, e.g. a user's new effect) makes the model run on the Python path, with
+        the same results. The kernels are the class's ``compiled`` or a generic form
+        (``compiled_linear``, ``compiled_tip_wrench``).
         """
         return None
 
@@ -453,134 +585,3 @@ class BendingEnergySource(Protocol):
         ...
 
 
-# ----------------------------------------------------------------------------------------------
-# compiled elastic kernel shared by linear_elasticity (a2 = a3 = a5 = a6 = 0) and hyperelastic
-# ----------------------------------------------------------------------------------------------
-
-from numba import njit  # noqa: E402
-
-
-@njit(cache=True)
-def _tanh_over_x_s(x: float) -> float:
-    if abs(x) < 1e-4:
-        return 1.0 - x * x / 3.0
-    return math.tanh(x) / x
-
-
-@njit(cache=True)
-def _h_s(y: float) -> float:
-    if abs(y) < 1e-3:
-        return 0.5 - y * y / 4.0
-    ay = abs(y)
-    lc = ay + math.log1p(math.exp(-2.0 * ay)) - math.log(2.0)
-    return math.tanh(y) / y - lc / (y * y)
-
-
-@njit(cache=True)
-def elastic_kernel(
-    q: np.ndarray, lengths: np.ndarray, A: np.ndarray, want_k: bool, F: np.ndarray, K: np.ndarray
-) -> float:
-    """Force -grad U (into F (nq,)), Hessian of U (into K (nq, nq) if want_k), returns U [J].
-
-    U per link = int_0^eps k_e(s) s ds + int_0^beta k_b(s) s ds with
-    k_e = a1 + a2 (tanh(a3 eps)^2 - 1), k_b = a4 + a5 (tanh(a6 beta)^2 - 1), A (N, 6) = (a1..a6).
-    """
-    n = lengths.shape[0]
-    U = 0.0
-    for i in range(n):
-        e = q[3 * i]
-        kx = q[3 * i + 1]
-        ky = q[3 * i + 2]
-        L = lengths[i]
-        a1, a2, a3, a4, a5, a6 = A[i, 0], A[i, 1], A[i, 2], A[i, 3], A[i, 4], A[i, 5]
-        # extension
-        ye = a3 * e
-        the = math.tanh(ye)
-        se = 1.0 - the * the
-        ke = a1 - a2 * se
-        U += 0.5 * a1 * e * e - a2 * e * e * _h_s(ye)
-        # bending
-        e1 = 1.0 + e
-        s2 = kx * kx + ky * ky
-        c = L * L
-        beta = L * e1 * math.sqrt(s2)
-        yb = a6 * beta
-        thb = math.tanh(yb)
-        sb = 1.0 - thb * thb
-        kb = a4 - a5 * sb
-        U += 0.5 * a4 * beta * beta - a5 * beta * beta * _h_s(yb)
-        g0 = c * e1 * s2
-        g1 = c * e1 * e1 * kx
-        g2 = c * e1 * e1 * ky
-        F[3 * i] = -(ke * e + kb * g0)
-        F[3 * i + 1] = -kb * g1
-        F[3 * i + 2] = -kb * g2
-        if want_k:
-            kpe = 2.0 * a2 * a3 * a3 * _tanh_over_x_s(ye) * se
-            kpb = 2.0 * a5 * a6 * a6 * _tanh_over_x_s(yb) * sb
-            r = 3 * i
-            K[r, r] = ke + kpe * e * e + kb * c * s2 + kpb * g0 * g0
-            K[r, r + 1] = K[r + 1, r] = kb * 2.0 * c * e1 * kx + kpb * g0 * g1
-            K[r, r + 2] = K[r + 2, r] = kb * 2.0 * c * e1 * ky + kpb * g0 * g2
-            K[r + 1, r + 1] = kb * c * e1 * e1 + kpb * g1 * g1
-            K[r + 2, r + 2] = kb * c * e1 * e1 + kpb * g2 * g2
-            K[r + 1, r + 2] = K[r + 2, r + 1] = kpb * g1 * g2
-    return U
-
-
-# ----------------------------------------------------------------------------------------------
-# compiled friction-state kernel of coulomb_friction (Python and fast path share it)
-# ----------------------------------------------------------------------------------------------
-
-
-@njit(cache=True)
-def friction_rate(qd: float, z: float, s: float, v: float, x_break: float) -> tuple[float, float, float]:
-    """Elasto-plastic friction state of one joint: (zdot, d zdot/d qdot, d zdot/dz).
-
-    zdot = qdot (1 - alpha(x)) / s, x = tanh(qdot / v) z, alpha the C1 smoothstep from 0 at
-    ``x_break`` to 1 at x = 1 (z saturates at +-1 while sliding; below x_break the joint is a
-    spring of displacement s per unit z). s: pre-sliding displacement, v: sign smoothing velocity.
-    """
-    sg = math.tanh(qd / v)
-    x = sg * z
-    u = (x - x_break) / (1.0 - x_break)
-    if u < 0.0:
-        u = 0.0
-    elif u > 1.0:
-        u = 1.0
-    alpha = u * u * (3.0 - 2.0 * u)
-    dalpha = 6.0 * u * (1.0 - u) / (1.0 - x_break)
-    rate = qd * (1.0 - alpha) / s
-    d_qd = ((1.0 - alpha) - qd * dalpha * z * (1.0 - sg * sg) / v) / s
-    d_z = -qd * dalpha * sg / s
-    return rate, d_qd, d_z
-
-
-@njit(cache=True)
-def friction_path(
-    t: np.ndarray, qd: np.ndarray, s: np.ndarray, v: np.ndarray, x_break: float, z0: np.ndarray
-) -> np.ndarray:
-    """Friction states along a velocity path: z (T, nq) from qd (T, nq) at times t (T,).
-
-    Explicit midpoint substeps with qd interpolated linearly, each short enough that
-    h |d zdot/dz| <= 0.2 (the sliding branch is stiff: |qdot| / s times the smoothstep slope).
-    """
-    T, nq = qd.shape
-    z = np.empty((T, nq))
-    slope = 1.5 / (1.0 - x_break)  # max of the smoothstep's derivative
-    for j in range(nq):
-        zj = z0[j]
-        z[0, j] = zj
-        for i in range(T - 1):
-            dt = t[i + 1] - t[i]
-            q0, q1 = qd[i, j], qd[i + 1, j]
-            vmax = max(abs(q0), abs(q1))
-            n_sub = int(min(1000.0, math.ceil(dt * vmax * slope / (0.2 * s[j])))) + 1
-            h = dt / n_sub
-            for k in range(n_sub):
-                va = q0 + (q1 - q0) * (k / n_sub)
-                vm = q0 + (q1 - q0) * ((k + 0.5) / n_sub)
-                zh = zj + 0.5 * h * friction_rate(va, zj, s[j], v[j], x_break)[0]
-                zj = zj + h * friction_rate(vm, zh, s[j], v[j], x_break)[0]
-            z[i + 1, j] = zj
-    return z

@@ -23,18 +23,103 @@ mu by equation error along the measured path.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+from numba import njit
 
 from ..description import RobotDescription
-from .base import CODE_FRICTION, EffectBase, EvalContext, check_keys, friction_path, friction_rate, per_link
+from .base import CompiledKernels, EffectBase, EvalContext, check_keys, per_link
 
 DEFAULT_SLIP = (1e-3, 0.1, 0.1)
 DEFAULT_V_EPS = (1e-5, 1e-3, 1e-3)
 X_BREAK = 0.8
+
+
+# -- compiled kernels (the Python path calls friction_rate and friction_path too) ------------
+
+
+@njit(cache=True)
+def friction_rate(qd: float, z: float, s: float, v: float, x_break: float) -> tuple[float, float, float]:
+    """Elasto-plastic friction state of one joint: (zdot, d zdot/d qdot, d zdot/dz).
+
+    zdot = qdot (1 - alpha(x)) / s, x = tanh(qdot / v) z, alpha the C1 smoothstep from 0 at
+    ``x_break`` to 1 at x = 1 (z saturates at +-1 while sliding; below x_break the joint is a
+    spring of displacement s per unit z). s: pre-sliding displacement, v: sign smoothing velocity.
+    """
+    sg = math.tanh(qd / v)
+    x = sg * z
+    u = (x - x_break) / (1.0 - x_break)
+    if u < 0.0:
+        u = 0.0
+    elif u > 1.0:
+        u = 1.0
+    alpha = u * u * (3.0 - 2.0 * u)
+    dalpha = 6.0 * u * (1.0 - u) / (1.0 - x_break)
+    rate = qd * (1.0 - alpha) / s
+    d_qd = ((1.0 - alpha) - qd * dalpha * z * (1.0 - sg * sg) / v) / s
+    d_z = -qd * dalpha * sg / s
+    return rate, d_qd, d_z
+
+
+@njit(cache=True)
+def friction_path(
+    t: np.ndarray, qd: np.ndarray, s: np.ndarray, v: np.ndarray, x_break: float, z0: np.ndarray
+) -> np.ndarray:
+    """Friction states along a velocity path: z (T, nq) from qd (T, nq) at times t (T,).
+
+    Explicit midpoint substeps with qd interpolated linearly, each short enough that
+    h |d zdot/dz| <= 0.2 (the sliding branch is stiff: |qdot| / s times the smoothstep slope).
+    """
+    T, nq = qd.shape
+    z = np.empty((T, nq))
+    slope = 1.5 / (1.0 - x_break)  # max of the smoothstep's derivative
+    for j in range(nq):
+        zj = z0[j]
+        z[0, j] = zj
+        for i in range(T - 1):
+            dt = t[i + 1] - t[i]
+            q0, q1 = qd[i, j], qd[i + 1, j]
+            vmax = max(abs(q0), abs(q1))
+            n_sub = int(min(1000.0, math.ceil(dt * vmax * slope / (0.2 * s[j])))) + 1
+            h = dt / n_sub
+            for k in range(n_sub):
+                va = q0 + (q1 - q0) * (k / n_sub)
+                vm = q0 + (q1 - q0) * ((k + 0.5) / n_sub)
+                zh = zj + 0.5 * h * friction_rate(va, zj, s[j], v[j], x_break)[0]
+                zj = zj + h * friction_rate(vm, zh, s[j], v[j], x_break)[0]
+            z[i + 1, j] = zj
+    return z
+
+
+@njit(cache=True)
+def friction_force(Pe, s, t, x, nq, nb, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """Compiled force: W.F -= mu z, Pe = (mu, slip, v_eps) each (nq) and x_break, z = x[s : s + nq]."""
+    for a in range(nq):
+        W.F[a] -= Pe[a] * x[s + a]
+
+
+@njit(cache=True)
+def friction_state_rate(Pe, s, t, x, u, nq, nb, W, xd):  # noqa: ANN001, ANN201 - numba kernel
+    """dz/dt of every joint (``friction_rate``)."""
+    for a in range(nq):
+        xd[s + a] = friction_rate(x[nq + a], x[s + a], Pe[nq + a], Pe[2 * nq + a], Pe[3 * nq])[0]
+
+
+@njit(cache=True)
+def friction_joint_state(Pe, x, s, nq, b, col):  # noqa: ANN001, ANN201 - numba kernel
+    """Newton blocks of z_b: col = d force/d z_b (-mu_b e_b); returns (d zdot/d qd, d zdot/dz)."""
+    for a in range(nq):
+        col[a] = 0.0
+    col[b] = -Pe[b]
+    _r, zv, zz = friction_rate(x[nq + b], x[s + b], Pe[nq + b], Pe[2 * nq + b], Pe[3 * nq])
+    return zv, zz
+
+
+FRICTION = CompiledKernels(force=friction_force, rate=friction_state_rate, joint_state=friction_joint_state)
 
 
 @dataclass(frozen=True, eq=False)
@@ -51,6 +136,7 @@ class CoulombFriction(EffectBase):
     theta_fields: ClassVar[tuple[str, ...]] = ("mu", "slip")
     linear_fields: ClassVar[tuple[str, ...]] = ("mu",)
     has_path_states: ClassVar[bool] = True
+    compiled: ClassVar[CompiledKernels] = FRICTION
 
     mu: np.ndarray = None  # type: ignore[assignment]
     slip: np.ndarray = None  # type: ignore[assignment]
@@ -96,9 +182,9 @@ class CoulombFriction(EffectBase):
         out = np.array([friction_rate(qd[j], z[j], s[j], v[j], X_BREAK) for j in range(self.nq)])
         return out[:, 0], out[:, 1], out[:, 2]
 
-    def compiled_params(self) -> tuple[int, np.ndarray]:
-        """Fast path: mu, slip, v_eps, each (nq,), and X_BREAK."""
-        return CODE_FRICTION, np.concatenate(
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray]:
+        """Compiled path: mu, slip, v_eps, each (nq,), and X_BREAK."""
+        return FRICTION, np.concatenate(
             [self.mu.ravel(), self.slip.ravel(), self.v_eps.ravel(), [X_BREAK]]
         )
 

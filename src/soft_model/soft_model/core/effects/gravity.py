@@ -10,9 +10,20 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+from numba import njit
 
 from ..description import RobotDescription
-from .base import CODE_GRAVITY, EffectBase, EvalContext, check_keys, frozen_array
+from .base import CompiledKernels, EffectBase, EvalContext, check_keys, frozen_array
+
+
+@njit(cache=True)
+def gravity_force(Pe, s, t, x, nq, nb, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """Compiled force: W.F -= f_g of the sweep."""
+    for a in range(nq):
+        W.F[a] -= W.fg[a]
+
+
+GRAVITY = CompiledKernels(force=gravity_force)
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,6 +38,8 @@ class Gravity(EffectBase):
 
     name: ClassVar[str] = "gravity"
     has_potential: ClassVar[bool] = True
+    sweep_gravity: ClassVar[bool] = True
+    compiled: ClassVar[CompiledKernels] = GRAVITY
 
     gravity: np.ndarray = None  # type: ignore[assignment]
     rho: np.ndarray = None  # type: ignore[assignment]
@@ -56,9 +69,9 @@ class Gravity(EffectBase):
         """-f_g, (nq,)."""
         return -ctx.ws.fg
 
-    def compiled_params(self) -> tuple[int, np.ndarray]:
-        """Fast path: no parameters (the force is -f_g of the sweep)."""
-        return CODE_GRAVITY, np.zeros(0)
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray]:
+        """Compiled path: no parameters (the force is -f_g of the sweep)."""
+        return GRAVITY, np.zeros(0)
 
     def potential(self, ctx: EvalContext) -> float:
         """U_g [J] by quadrature of the exact backbone (``dynamics.gravity_potential``)."""

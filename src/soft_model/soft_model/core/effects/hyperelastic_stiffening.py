@@ -13,20 +13,21 @@ force linearly; a3, a6 do not.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+from numba import njit
 
 from ..description import RobotDescription
 from .base import (
-    CODE_ELASTIC,
+    CompiledKernels,
     EffectBase,
     EvalContext,
     bend_geometry,
     check_keys,
-    elastic_kernel,
     frozen_array,
     log_cosh,
     per_link,
@@ -59,6 +60,104 @@ def stiffness_terms(
     return 0.5 * a_lin * x * x + a_nl * P, k, kp_over_x, P
 
 
+# -- compiled kernels (the Python path calls elastic_kernel too) ------------------------------
+
+
+@njit(cache=True)
+def _tanh_over_x_s(x: float) -> float:
+    if abs(x) < 1e-4:
+        return 1.0 - x * x / 3.0
+    return math.tanh(x) / x
+
+
+@njit(cache=True)
+def _h_s(y: float) -> float:
+    if abs(y) < 1e-3:
+        return 0.5 - y * y / 4.0
+    ay = abs(y)
+    lc = ay + math.log1p(math.exp(-2.0 * ay)) - math.log(2.0)
+    return math.tanh(y) / y - lc / (y * y)
+
+
+@njit(cache=True)
+def elastic_kernel(
+    q: np.ndarray, lengths: np.ndarray, A: np.ndarray, want_k: bool, F: np.ndarray, K: np.ndarray
+) -> float:
+    """Force -grad U (into F (nq,)), Hessian of U (into K (nq, nq) if want_k), returns U [J].
+
+    U per link = int_0^eps k_e(s) s ds + int_0^beta k_b(s) s ds with
+    k_e = a1 + a2 (tanh(a3 eps)^2 - 1), k_b = a4 + a5 (tanh(a6 beta)^2 - 1), A (N, 6) = (a1..a6).
+    """
+    n = lengths.shape[0]
+    U = 0.0
+    for i in range(n):
+        e = q[3 * i]
+        kx = q[3 * i + 1]
+        ky = q[3 * i + 2]
+        L = lengths[i]
+        a1, a2, a3, a4, a5, a6 = A[i, 0], A[i, 1], A[i, 2], A[i, 3], A[i, 4], A[i, 5]
+        # extension
+        ye = a3 * e
+        the = math.tanh(ye)
+        se = 1.0 - the * the
+        ke = a1 - a2 * se
+        U += 0.5 * a1 * e * e - a2 * e * e * _h_s(ye)
+        # bending
+        e1 = 1.0 + e
+        s2 = kx * kx + ky * ky
+        c = L * L
+        beta = L * e1 * math.sqrt(s2)
+        yb = a6 * beta
+        thb = math.tanh(yb)
+        sb = 1.0 - thb * thb
+        kb = a4 - a5 * sb
+        U += 0.5 * a4 * beta * beta - a5 * beta * beta * _h_s(yb)
+        g0 = c * e1 * s2
+        g1 = c * e1 * e1 * kx
+        g2 = c * e1 * e1 * ky
+        F[3 * i] = -(ke * e + kb * g0)
+        F[3 * i + 1] = -kb * g1
+        F[3 * i + 2] = -kb * g2
+        if want_k:
+            kpe = 2.0 * a2 * a3 * a3 * _tanh_over_x_s(ye) * se
+            kpb = 2.0 * a5 * a6 * a6 * _tanh_over_x_s(yb) * sb
+            r = 3 * i
+            K[r, r] = ke + kpe * e * e + kb * c * s2 + kpb * g0 * g0
+            K[r, r + 1] = K[r + 1, r] = kb * 2.0 * c * e1 * kx + kpb * g0 * g1
+            K[r, r + 2] = K[r + 2, r] = kb * 2.0 * c * e1 * ky + kpb * g0 * g2
+            K[r + 1, r + 1] = kb * c * e1 * e1 + kpb * g1 * g1
+            K[r + 2, r + 2] = kb * c * e1 * e1 + kpb * g2 * g2
+            K[r + 1, r + 2] = K[r + 2, r + 1] = kpb * g1 * g2
+    return U
+
+
+
+@njit(cache=True)
+def elastic_force(Pe, s, t, x, nq, nb, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """Compiled force: W.F += -grad U, Pe = alpha (N*6) (a linear law has a2 = a3 = a5 = a6 = 0)."""
+    nl = B.lengths.shape[0]
+    elastic_kernel(x[:nq], B.lengths, Pe.reshape((nl, 6)), False, W.tmp, W.Kt)
+    for a in range(nq):
+        W.F[a] += W.tmp[a]
+
+
+@njit(cache=True)
+def elastic_stiffness(Pe, x, nq, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """Compiled Newton block: W.K += hess U."""
+    nl = B.lengths.shape[0]
+    Kt = W.Kt
+    for a in range(nq):
+        for b in range(nq):
+            Kt[a, b] = 0.0
+    elastic_kernel(x[:nq], B.lengths, Pe.reshape((nl, 6)), True, W.tmp, Kt)
+    for a in range(nq):
+        for b in range(nq):
+            W.K[a, b] += Kt[a, b]
+
+
+ELASTIC = CompiledKernels(force=elastic_force, stiffness=elastic_stiffness)
+
+
 @dataclass(frozen=True, eq=False)
 class HyperelasticStiffening(EffectBase):
     """Hyper-elastic stretch and bend energy per link.
@@ -71,6 +170,8 @@ class HyperelasticStiffening(EffectBase):
     name: ClassVar[str] = "hyperelastic_stiffening"
     theta_fields: ClassVar[tuple[str, ...]] = ("alpha",)
     has_potential: ClassVar[bool] = True
+    replaces: ClassVar[tuple[str, ...]] = ("linear_elasticity",)
+    compiled: ClassVar[CompiledKernels] = ELASTIC
 
     alpha: np.ndarray = None  # type: ignore[assignment]
     lengths: np.ndarray = None  # type: ignore[assignment]
@@ -106,9 +207,16 @@ class HyperelasticStiffening(EffectBase):
         return {"alpha": [[float(v) for v in row] for row in self.alpha]}
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """a1, a4 > 0; a2, a5 >= 0 (stiffening from a1 - a2 to a1); |a3|, |a6| <= 1e3."""
+        """a1, a4 > 0; a2, a5 free (stiffening a2 > 0, softening a2 < 0); |a3|, |a6| <= 1e3.
+
+        k runs from a1 - a2 at zero strain to a1 at large strain, so k > 0 at every strain iff
+        a1 > 0 and a1 - a2 > 0 (the same for a4, a5). The box keeps a1, a4 > 0, which is enough
+        for softening (a2 <= 0 gives k >= a1 > 0 everywhere); a stiffening a2 >= a1 is outside
+        the valid range but is not a box constraint (the former box a2 >= 0 did not exclude it
+        either): ``from_params`` rejects it (a model file holding it fails to load, one line).
+        """
         n = self.alpha.shape[0]
-        lo = np.tile([1e-9, 0.0, -1e3, 1e-12, 0.0, -1e3], n)
+        lo = np.tile([1e-9, -np.inf, -1e3, 1e-12, -np.inf, -1e3], n)
         hi = np.tile([np.inf, np.inf, 1e3, np.inf, np.inf, 1e3], n)
         return lo, hi
 
@@ -153,9 +261,9 @@ class HyperelasticStiffening(EffectBase):
                 grid.append(a.ravel())
         return grid
 
-    def compiled_params(self) -> tuple[int, np.ndarray]:
-        """Fast path: alpha (N, 6), flattened."""
-        return CODE_ELASTIC, np.asarray(self.alpha, dtype=float).ravel()
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray]:
+        """Compiled path: alpha (N, 6), flattened."""
+        return ELASTIC, np.asarray(self.alpha, dtype=float).ravel()
 
     # -- the energy ------------------------------------------------------------------------------
     def bending_energy(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -13,16 +13,8 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..description import RobotDescription
-from .base import (
-    CODE_ELASTIC,
-    EffectBase,
-    EvalContext,
-    bend_geometry,
-    check_keys,
-    elastic_kernel,
-    frozen_array,
-    per_link,
-)
+from .base import CompiledKernels, EffectBase, EvalContext, bend_geometry, check_keys, frozen_array, per_link
+from .hyperelastic_stiffening import ELASTIC, elastic_kernel
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,6 +31,7 @@ class LinearElasticity(EffectBase):
     theta_fields: ClassVar[tuple[str, ...]] = ("k_e", "k_b")
     linear_fields: ClassVar[tuple[str, ...]] = ("k_e", "k_b")
     has_potential: ClassVar[bool] = True
+    compiled: ClassVar[CompiledKernels] = ELASTIC  # the hyper-elastic law with a2 = a5 = 0
 
     k_e: np.ndarray = None  # type: ignore[assignment]
     k_b: np.ndarray = None  # type: ignore[assignment]
@@ -79,9 +72,9 @@ class LinearElasticity(EffectBase):
         n = self.theta().size
         return np.full(n, 1e-9), np.full(n, np.inf)
 
-    def compiled_params(self) -> tuple[int, np.ndarray]:
-        """Fast path: the elastic law (N, 6) with a1 = k_e, a4 = k_b, flattened."""
-        return CODE_ELASTIC, self._A.ravel()
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray]:
+        """Compiled path: the elastic law (N, 6) with a1 = k_e, a4 = k_b, flattened."""
+        return ELASTIC, self._A.ravel()
 
     # -- the energy ------------------------------------------------------------------------------
     def bending_energy(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -14,9 +14,10 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
+from numba import njit
 
 from ..description import RobotDescription
-from .base import CODE_ACTUATION, EffectBase, EvalContext, check_keys, frozen_array, per_link
+from .base import CompiledKernels, EffectBase, EvalContext, check_keys, frozen_array, per_link
 
 
 def unit_maps(desc: RobotDescription) -> np.ndarray:
@@ -34,6 +35,25 @@ def unit_maps(desc: RobotDescription) -> np.ndarray:
     return B
 
 
+@njit(cache=True)
+def actuation_force(Pe, s, t, x, nq, nb, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """Compiled force: W.F += G p, Pe = G (nq*nb) row-major, p the chamber pressures W.p."""
+    for a in range(nq):
+        acc = 0.0
+        for k in range(nb):
+            acc += Pe[a * nb + k] * W.p[k]
+        W.F[a] += acc
+
+
+@njit(cache=True)
+def actuation_gain(Pe, a, k, nb):  # noqa: ANN001, ANN201 - numba kernel
+    """d force_a / d p_k = G[a, k]."""
+    return Pe[a * nb + k]
+
+
+ACTUATION = CompiledKernels(force=actuation_force, input_gain=actuation_gain)
+
+
 @dataclass(frozen=True, eq=False)
 class PneumaticActuation(EffectBase):
     """Linear map from chamber pressures to generalized forces.
@@ -48,6 +68,7 @@ class PneumaticActuation(EffectBase):
     name: ClassVar[str] = "pneumatic_actuation"
     theta_fields: ClassVar[tuple[str, ...]] = ("a_eps", "a_kappa")
     linear_fields: ClassVar[tuple[str, ...]] = ("a_eps", "a_kappa")
+    compiled: ClassVar[CompiledKernels] = ACTUATION
 
     a_eps: np.ndarray = None  # type: ignore[assignment]
     a_kappa: np.ndarray = None  # type: ignore[assignment]
@@ -91,9 +112,9 @@ class PneumaticActuation(EffectBase):
         n = self.theta().size
         return np.zeros(n), np.full(n, np.inf)
 
-    def compiled_params(self) -> tuple[int, np.ndarray]:
-        """Fast path: G (nq, n_bellows), row-major."""
-        return CODE_ACTUATION, self.G.ravel()
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray]:
+        """Compiled path: G (nq, n_bellows), row-major."""
+        return ACTUATION, self.G.ravel()
 
     def force(self, ctx: EvalContext) -> np.ndarray:
         """G p, (nq,)."""

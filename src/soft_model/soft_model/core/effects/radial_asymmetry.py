@@ -12,14 +12,102 @@ is C^2 at kappa = 0. ``gain`` (per link) enters the force linearly.
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+from numba import njit
 
 from ..description import RobotDescription
-from .base import CODE_ELASTIC, CODE_RADIAL, EffectBase, EvalContext, check_keys, frozen_array, per_link
+from .base import CompiledKernels, EffectBase, EvalContext, check_keys, frozen_array, per_link
+from .hyperelastic_stiffening import ELASTIC, _h_s
+
+# -- compiled kernels ----------------------------------------------------------------------
+
+
+@njit(cache=True)
+def radial_force_kernel(q, lengths, gain, m, A, out):  # noqa: ANN001, ANN201 - numba kernel
+    """Force of radial_asymmetry, -gain grad(w U_bend) per link, into out (nq,) (assigns)."""
+    n = lengths.shape[0]
+    for i in range(n):
+        e1 = 1.0 + q[3 * i]
+        kx = q[3 * i + 1]
+        ky = q[3 * i + 2]
+        L = lengths[i]
+        c = L * L
+        s2 = kx * kx + ky * ky
+        beta = L * e1 * math.sqrt(s2)
+        a4, a5, a6 = A[i, 3], A[i, 4], A[i, 5]
+        yb = a6 * beta
+        thb = math.tanh(yb)
+        kb = a4 - a5 * (1.0 - thb * thb)
+        ub = 0.5 * a4 * beta * beta - a5 * beta * beta * _h_s(yb)
+        g0 = kb * c * e1 * s2
+        g1 = kb * c * e1 * e1 * kx
+        g2 = kb * c * e1 * e1 * ky
+        r = math.hypot(kx, ky)
+        mi = m[i]
+        phi = math.atan2(ky, kx)
+        s = math.sin(mi * phi)
+        cs = math.cos(mi * phi)
+        w = 0.5 * L * e1 * r * (s + 1.0)
+        gw0 = 0.5 * L * r * (s + 1.0)
+        if r > 1e-300:
+            gw1 = 0.5 * L * e1 * (kx * (s + 1.0) - mi * cs * ky) / r
+            gw2 = 0.5 * L * e1 * (ky * (s + 1.0) + mi * cs * kx) / r
+        else:
+            gw1 = 0.0
+            gw2 = 0.0
+        gi = gain[i]
+        out[3 * i] = gi * -(ub * gw0 + w * g0)
+        out[3 * i + 1] = gi * -(ub * gw1 + w * g1)
+        out[3 * i + 2] = gi * -(ub * gw2 + w * g2)
+
+
+@njit(cache=True)
+def radial_force(Pe, s, t, x, nq, nb, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """Compiled force: W.F += -gain grad(w U_bend), Pe = (gain (N), m (N), the elasticity's alpha (N*6))."""
+    nl = B.lengths.shape[0]
+    A = Pe[2 * nl : 8 * nl].reshape((nl, 6))
+    radial_force_kernel(x[:nq], B.lengths, Pe[:nl], Pe[nl : 2 * nl], A, W.tmp)
+    for a in range(nq):
+        W.F[a] += W.tmp[a]
+
+
+@njit(cache=True)
+def radial_stiffness(Pe, x, nq, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """Compiled Newton block: W.K += the symmetrized per-link Hessian, by central differences."""
+    nl = B.lengths.shape[0]
+    lengths = B.lengths
+    A = Pe[2 * nl : 8 * nl].reshape((nl, 6))
+    gain = Pe[:nl]
+    m = Pe[nl : 2 * nl]
+    q = x[:nq]
+    q2 = W.q2
+    Kt = W.Kt
+    K = W.K
+    fp = np.empty(nq)
+    fm = np.empty(nq)
+    for i in range(nl):
+        for c in range(3):
+            col = 3 * i + c
+            hh = 1e-7 * max(1.0, abs(q[col]))
+            for a in range(nq):
+                q2[a] = q[a]
+            q2[col] = q[col] + hh
+            radial_force_kernel(q2, lengths, gain, m, A, fp)
+            q2[col] = q[col] - hh
+            radial_force_kernel(q2, lengths, gain, m, A, fm)
+            for r in range(3):
+                Kt[3 * i + r, col] = -(fp[3 * i + r] - fm[3 * i + r]) / (2 * hh)
+        for r in range(3):
+            for c in range(3):
+                K[3 * i + r, 3 * i + c] += 0.5 * (Kt[3 * i + r, 3 * i + c] + Kt[3 * i + c, 3 * i + r])
+
+
+RADIAL = CompiledKernels(force=radial_force, stiffness=radial_stiffness)
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,6 +126,7 @@ class RadialAsymmetry(EffectBase):
     linear_fields: ClassVar[tuple[str, ...]] = ("gain",)
     has_potential: ClassVar[bool] = True
     sources: ClassVar[tuple[str, ...]] = ("hyperelastic_stiffening", "linear_elasticity")
+    compiled: ClassVar[CompiledKernels] = RADIAL
 
     gain: np.ndarray = None  # type: ignore[assignment]
     lengths: np.ndarray = None  # type: ignore[assignment]
@@ -79,12 +168,12 @@ class RadialAsymmetry(EffectBase):
             f"{list(self.sources)!r} to scale its bending energy"
         )
 
-    def compiled_params(self) -> tuple[int, np.ndarray] | None:
-        """Fast path: gain (N), m (N) and the bound elasticity's law (N*6); None if that has none."""
-        src = None if self.source is None else getattr(self.source, "compiled_params", lambda: None)()
-        if src is None or src[0] != CODE_ELASTIC:
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray] | None:
+        """Compiled path: gain (N), m (N) and the bound elasticity's law (N*6); None if that has none."""
+        src = None if self.source is None else self.source.compiled_params()
+        if src is None or src[0] is not ELASTIC:
             return None
-        return CODE_RADIAL, np.concatenate([self.gain, self.m, src[1]])
+        return RADIAL, np.concatenate([self.gain, self.m, src[1]])
 
     # -- the scaling ----------------------------------------------------------------------------
     def _w(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -10,9 +10,27 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
+from numba import njit
 
 from ..description import RobotDescription
-from .base import CODE_DAMPING, EffectBase, EvalContext, check_keys, frozen_array, per_link
+from .base import CompiledKernels, EffectBase, EvalContext, check_keys, frozen_array, per_link
+
+
+@njit(cache=True)
+def damping_force(Pe, s, t, x, nq, nb, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """Compiled force: W.F -= diag(R) qd, Pe = diag(R) (nq)."""
+    for a in range(nq):
+        W.F[a] -= Pe[a] * x[nq + a]
+
+
+@njit(cache=True)
+def damping_stiffness(Pe, x, nq, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """Compiled Newton block: W.D += diag(R)."""
+    for a in range(nq):
+        W.D[a, a] += Pe[a]
+
+
+DAMPING = CompiledKernels(force=damping_force, stiffness=damping_stiffness)
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,6 +45,7 @@ class RayleighDamping(EffectBase):
     name: ClassVar[str] = "rayleigh_damping"
     theta_fields: ClassVar[tuple[str, ...]] = ("r_eps", "r_kappa")
     linear_fields: ClassVar[tuple[str, ...]] = ("r_eps", "r_kappa")
+    compiled: ClassVar[CompiledKernels] = DAMPING
 
     r_eps: np.ndarray = None  # type: ignore[assignment]
     r_kappa: np.ndarray = None  # type: ignore[assignment]
@@ -69,9 +88,9 @@ class RayleighDamping(EffectBase):
         """diag(R), (nq,)."""
         return self._diag
 
-    def compiled_params(self) -> tuple[int, np.ndarray]:
-        """Fast path: diag(R) (nq,)."""
-        return CODE_DAMPING, self._diag
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray]:
+        """Compiled path: diag(R) (nq,)."""
+        return DAMPING, self._diag
 
     def force(self, ctx: EvalContext) -> np.ndarray:
         """-R qdot, (nq,)."""

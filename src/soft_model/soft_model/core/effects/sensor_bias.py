@@ -28,6 +28,7 @@ class SensorBias(EffectBase):
 
     name: ClassVar[str] = "sensor_bias"
     kind: ClassVar[str] = "measurement"
+    output_order: ClassVar[int] = 1  # after sensor_misalignment (output_order 0): y = R q + offset
     theta_fields: ClassVar[tuple[str, ...]] = ("offset",)
 
     names: tuple[str, ...] = ()

@@ -19,13 +19,85 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+from numba import njit
 
 from ..description import RobotDescription
-from .base import CODE_PAYLOAD, EffectBase, EvalContext, check_keys, frozen_array, scalar
+from .base import CompiledKernels, EffectBase, EvalContext, check_keys, frozen_array, scalar
 
 
 def _hat(w: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+@njit(cache=True)
+def _payload(mass, grav, g_tip, J_tip, Jd_tip, qd, nq, F, Mt):
+    """Tip point mass: F += m Jv^T (R^T a_g - Jd_v qd - w x v), Mt += m Jv^T Jv."""
+    w = np.zeros(3)
+    v = np.zeros(3)
+    jdv = np.zeros(3)
+    for r in range(3):
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        for b in range(nq):
+            a0 += J_tip[r, b] * qd[b]
+            a1 += J_tip[3 + r, b] * qd[b]
+            a2 += Jd_tip[3 + r, b] * qd[b]
+        w[r] = a0
+        v[r] = a1
+        jdv[r] = a2
+    acc = np.zeros(3)
+    for r in range(3):
+        acc[r] = g_tip[0, r] * grav[0] + g_tip[1, r] * grav[1] + g_tip[2, r] * grav[2] - jdv[r]
+    acc[0] -= w[1] * v[2] - w[2] * v[1]
+    acc[1] -= w[2] * v[0] - w[0] * v[2]
+    acc[2] -= w[0] * v[1] - w[1] * v[0]
+    for a in range(nq):
+        F[a] += mass * (J_tip[3, a] * acc[0] + J_tip[4, a] * acc[1] + J_tip[5, a] * acc[2])
+        for b in range(nq):
+            Mt[a, b] += mass * (
+                J_tip[3, a] * J_tip[3, b] + J_tip[4, a] * J_tip[4, b] + J_tip[5, a] * J_tip[5, b]
+            )
+
+
+@njit(cache=True)
+def _payload_damping(mass, J_tip, Jd_tip, qd, nq, D):
+    """D += m Jv^T (Jd_v + [w]x Jv - [v]x Jw) (tip_payload.force_jacobians)."""
+    w = np.zeros(3)
+    v = np.zeros(3)
+    for r in range(3):
+        a0 = 0.0
+        a1 = 0.0
+        for b in range(nq):
+            a0 += J_tip[r, b] * qd[b]
+            a1 += J_tip[3 + r, b] * qd[b]
+        w[r] = a0
+        v[r] = a1
+    X = np.empty((3, nq))
+    for b in range(nq):
+        jv0, jv1, jv2 = J_tip[3, b], J_tip[4, b], J_tip[5, b]
+        jw0, jw1, jw2 = J_tip[0, b], J_tip[1, b], J_tip[2, b]
+        X[0, b] = Jd_tip[3, b] + (w[1] * jv2 - w[2] * jv1) - (v[1] * jw2 - v[2] * jw1)
+        X[1, b] = Jd_tip[4, b] + (w[2] * jv0 - w[0] * jv2) - (v[2] * jw0 - v[0] * jw2)
+        X[2, b] = Jd_tip[5, b] + (w[0] * jv1 - w[1] * jv0) - (v[0] * jw1 - v[1] * jw0)
+    for a in range(nq):
+        for b in range(nq):
+            D[a, b] += mass * (J_tip[3, a] * X[0, b] + J_tip[4, a] * X[1, b] + J_tip[5, a] * X[2, b])
+
+
+@njit(cache=True)
+def payload_force(Pe, s, t, x, nq, nb, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """Compiled force and added mass of the tip point mass, Pe = (total mass [kg], a_g (3))."""
+    _payload(Pe[0], Pe[1:4], W.g_tip, W.J_tip, W.Jd_tip, x[nq : 2 * nq], nq, W.F, W.Mt)
+
+
+@njit(cache=True)
+def payload_stiffness(Pe, x, nq, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """Compiled Newton block: W.D += the velocity Jacobian of the tip mass's inertia force."""
+    _payload_damping(Pe[0], W.J_tip, W.Jd_tip, x[nq : 2 * nq], nq, W.D)
+
+
+PAYLOAD = CompiledKernels(force=payload_force, stiffness=payload_stiffness)
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,6 +115,8 @@ class TipPayload(EffectBase):
     linear_fields: ClassVar[tuple[str, ...]] = ("mass",)
     has_added_mass: ClassVar[bool] = True
     has_potential: ClassVar[bool] = True
+    carries_declared_payload: ClassVar[bool] = True
+    compiled: ClassVar[CompiledKernels] = PAYLOAD
 
     mass: np.ndarray = None  # type: ignore[assignment]
     known_mass: float = 0.0
@@ -78,9 +152,9 @@ class TipPayload(EffectBase):
         """mass + known_mass [kg]."""
         return float(self.mass) + self.known_mass
 
-    def compiled_params(self) -> tuple[int, np.ndarray]:
-        """Fast path: (total mass [kg], a_g (3,))."""
-        return CODE_PAYLOAD, np.concatenate([[self.total_mass], self.gravity])
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray]:
+        """Compiled path: (total mass [kg], a_g (3,))."""
+        return PAYLOAD, np.concatenate([[self.total_mass], self.gravity])
 
     def _per_kg(self, ctx: EvalContext) -> np.ndarray:
         ws = ctx.ws

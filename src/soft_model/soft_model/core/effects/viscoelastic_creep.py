@@ -13,9 +13,36 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
+from numba import njit
 
 from ..description import RobotDescription
-from .base import CODE_CREEP, EffectBase, EvalContext, check_keys, per_link
+from .base import CompiledKernels, EffectBase, EvalContext, check_keys, per_link
+
+
+@njit(cache=True)
+def creep_force(Pe, s, t, x, nq, nb, B, W):  # noqa: ANN001, ANN201 - numba kernel
+    """Compiled force: W.F += K lambda, Pe = (a1, a2, K) each (nq), lambda = x[s : s + nq]."""
+    for a in range(nq):
+        W.F[a] += Pe[2 * nq + a] * x[s + a]
+
+
+@njit(cache=True)
+def creep_rate(Pe, s, t, x, u, nq, nb, W, xd):  # noqa: ANN001, ANN201 - numba kernel
+    """dlambda/dt = -a1 lambda - a2 qd."""
+    for a in range(nq):
+        xd[s + a] = -Pe[a] * x[s + a] - Pe[nq + a] * x[nq + a]
+
+
+@njit(cache=True)
+def creep_joint_state(Pe, x, s, nq, b, col):  # noqa: ANN001, ANN201 - numba kernel
+    """Newton blocks of lambda_b: col = d force/d lambda_b (K_b e_b); returns (-a2_b, -a1_b)."""
+    for a in range(nq):
+        col[a] = 0.0
+    col[b] = Pe[2 * nq + b]
+    return -Pe[nq + b], -Pe[b]
+
+
+CREEP = CompiledKernels(force=creep_force, rate=creep_rate, joint_state=creep_joint_state)
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,6 +58,7 @@ class ViscoelasticCreep(EffectBase):
     name: ClassVar[str] = "viscoelastic_creep"
     theta_fields: ClassVar[tuple[str, ...]] = ("a1", "a2", "K")
     linear_fields: ClassVar[tuple[str, ...]] = ("K",)
+    compiled: ClassVar[CompiledKernels] = CREEP
 
     a1: np.ndarray = None  # type: ignore[assignment]
     a2: np.ndarray = None  # type: ignore[assignment]
@@ -67,9 +95,9 @@ class ViscoelasticCreep(EffectBase):
         hi = np.concatenate([np.full(m, 1e4), np.full(m, 1e4), np.full(m, np.inf)])
         return lo, hi
 
-    def compiled_params(self) -> tuple[int, np.ndarray]:
-        """Fast path: a1, a2, K, each (nq,)."""
-        return CODE_CREEP, np.concatenate([self.a1.ravel(), self.a2.ravel(), self.K.ravel()])
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray]:
+        """Compiled path: a1, a2, K, each (nq,)."""
+        return CREEP, np.concatenate([self.a1.ravel(), self.a2.ravel(), self.K.ravel()])
 
     def n_states(self) -> int:
         """lambda: one per joint."""
