@@ -561,8 +561,7 @@ def _friction_path(
 ):
     """Integrate one joint's friction state along a prescribed velocity (fine explicit steps):
     returns t, q, z, each (n + 1,)."""
-    from soft_model.core.effects.coulomb_friction import friction_rate
-    from soft_model.core.effects.coulomb_friction import X_BREAK
+    from soft_model.core.effects.coulomb_friction import X_BREAK, friction_rate
 
     t = np.linspace(0.0, t_end, n + 1)
     h = t[1] - t[0]
