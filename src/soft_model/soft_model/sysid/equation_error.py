@@ -58,7 +58,7 @@ def equation_error(
     # effects with states: those driven by the motion alone (friction) are integrated along the
     # measured path; the others (creep, lag) need the simulation and are left to the output error
     stateful = {n for n, e in effs.items() if e.n_states()}
-    on_path = {n for n in stateful if getattr(effs[n], "has_path_states", False)}
+    on_path = {n for n in stateful if effs[n].has_path_states}
     skipped = stateful - on_path
     lin = []  # (name, effect, indices in theta of the free linear params, their regressor columns)
     for n, e in effs.items():

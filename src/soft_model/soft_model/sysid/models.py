@@ -6,8 +6,6 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
-REPLACES: dict[str, tuple[str, ...]] = {"hyperelastic_stiffening": ("linear_elasticity",)}
-
 
 def model_effects(model: Any) -> dict[str, Any]:
     """name -> Effect of a SoftModel, in model order."""
@@ -43,7 +41,7 @@ def with_effect(model: Any, name: str, params: Mapping[str, Any] | None = None) 
 
     cls = REGISTRY[name]
     eff = model_effect_params(model)
-    for r in tuple(getattr(cls, "replaces", ())) or REPLACES.get(name, ()):
+    for r in cls.replaces:
         eff.pop(r, None)
     eff[name] = dict(params) if params is not None else cls.initial_guess(model.description).to_params()
     from soft_model.core.model import build_model

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from .experiment import Experiment
-from .models import model_effects, rebuild
+from .models import model_effects
 from .simulation import InitialState
 
 
@@ -40,20 +40,7 @@ class ParamSpec:
 
     def model_with(self, model: Any, theta: np.ndarray) -> Any:
         """The model with the model part of ``theta`` (p,) (Body reused, effects re-bound)."""
-        th = np.asarray(theta[: self.n_model], float)
-        if hasattr(model, "with_theta"):
-            return model.with_theta(th)
-        effs = model_effects(model)
-        k = 0
-        new = {}
-        for n, e in effs.items():
-            if n in self.effects:
-                sz = self.sizes[self.effects.index(n)]
-                new[n] = e.with_theta(th[k : k + sz])
-                k += sz
-            else:
-                new[n] = e
-        return rebuild(model, new)
+        return model.with_theta(np.asarray(theta[: self.n_model], float))
 
 
 def param_spec(

@@ -57,13 +57,7 @@ def time_settings(f_s: float) -> Any:
 
 def initial_state(model: Any, q0: np.ndarray, qd0: np.ndarray, u0: np.ndarray) -> np.ndarray:
     """Full state x0 (model.nx,) = (q0, qd0, extra states at rest under u0)."""
-    if hasattr(model, "initial_state"):
-        return np.asarray(model.initial_state(q0, qd0, u0), float)
-    nq = len(q0)
-    x0 = np.zeros(model.nx)
-    x0[:nq] = q0
-    x0[nq : 2 * nq] = qd0
-    return x0
+    return np.asarray(model.initial_state(q0, qd0, u0), float)
 
 
 def static_q(model: Any, u0: np.ndarray) -> np.ndarray:

@@ -173,10 +173,10 @@ def grid_start(
     """
     spec0 = param_spec(model, exps, settings.free_effects, settings.fixed)
     free_names = {n for n, f in zip(spec0.names, spec0.free, strict=True) if f}
+    q_meas = np.concatenate([e.q for e in exps], axis=0)
     gridded = []
     for n, e in model_effects(model).items():
-        fn = getattr(e, "start_grid", None)
-        if fn is None:
+        if not e.start_grid(q_meas):
             continue
         tn = e.theta_names()
         lin = np.asarray(e.linear_mask(), bool)
@@ -186,7 +186,6 @@ def grid_start(
     if not gridded:
         return model, {}
     t0 = time.perf_counter()
-    q_meas = np.concatenate([e.q for e in exps], axis=0)
     nq = model.description.nq
 
     def cost_of(m: Any) -> tuple[float, list]:
