@@ -128,6 +128,9 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m soft_model.tools.generate_dispatch", description=__doc__.splitlines()[0]
     )
     ap.add_argument("--check", action="store_true", help="exit 1 if dispatch.py is stale (writes nothing)")
+    ap.add_argument("--clear-cache", action="store_true",
+                    help="also remove the compiled package's numba cache when dispatch.py is up to date "
+                    "(after editing a kernel in place: the cached switch embeds its code)")  # fmt: skip
     a = ap.parse_args(argv)
     text = generate_source()
     current = TARGET.read_text() if TARGET.exists() else ""
@@ -140,6 +143,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {TARGET} ({len(library_kernels())} kernel sets); removed {n} stale numba cache files")
     else:
         print("dispatch.py is up to date")
+        if a.clear_cache:
+            print(f"removed {len(clear_stale_caches())} numba cache files of core/compiled")
     return 0
 
 
