@@ -238,8 +238,10 @@ class _JointSpringLinear(_JointSpring):
 
 def test_effect_registered_at_run_time_falls_back_with_a_message_or_runs_generic(monkeypatch):
     from soft_model.core.effects import REGISTRY
+    from soft_model.core.effects.base import kernel_key
     from soft_model.tools.generate_dispatch import generate_source, library_kernels
 
+    lib = library_kernels()  # the library's kernel sets, before the new effect is registered
     monkeypatch.setitem(REGISTRY, "joint_spring", _JointSpring)
     monkeypatch.setitem(REGISTRY, "joint_spring_linear", _JointSpringLinear)
     desc = _two_link()
@@ -254,10 +256,10 @@ def test_effect_registered_at_run_time_falls_back_with_a_message_or_runs_generic
         TrapezoidStepper(own, TimeSettings(fast=True))
     assert TrapezoidStepper(generic).fast
     # regenerating with the new kernels gives them the next code and leaves the library's as they are
-    lib = library_kernels()
     src = generate_source(lib + [_SPRING])
-    key = ("test_fast._spring_force", "", "test_fast._spring_stiffness", "", "", "", "")
-    assert f"    {key!r}: {len(lib) + 1}," in src
+    assert f"    {kernel_key(_SPRING)!r}: {len(lib) + 1}," in src
+    key = kernel_key(_SPRING)
+    assert key[0].endswith("._spring_force") and key[2].endswith("._spring_stiffness")
     assert all(line in src for line in generate_source(lib).splitlines() if line.startswith("    ('"))
     # the Python path of the new effect and the compiled generic form integrate the same physics
     t_u = np.array([0.0, 0.3])
