@@ -23,7 +23,7 @@ SOFT = [30.0, -8.0, 12.0, 0.05, -0.02, 3.0]  # k_e: 38 -> 30 J, k_b: 0.07 -> 0.0
 
 def _desc() -> RobotDescription:
     link = LinkDescription(length=0.06, mass=0.02, radius=0.02, bellows=3)
-    return RobotDescription(name="one", links=(link,))
+    return RobotDescription(name="one", gravity=(0.0, 0.0, -9.81), links=(link,))
 
 
 def _k(a_lin: float, a_nl: float, a_rate: float, x: float) -> float:
