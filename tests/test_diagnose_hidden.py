@@ -1,15 +1,24 @@
-"""Data with a hidden effect: the hidden effect ranks first and is significant, adding it halves the
-validation error, and with nothing hidden no candidate is significant.
+"""The documented loop on the generic programme: nothing hidden, nothing named; two hidden effects,
+both found in turn.
 
-Uses the example bags of ``bags/`` (made by ``soft-make-bags``): for each effect a train and a
-validation bag (different inputs). The diagnosis starts from the baseline at the registry's start
-values, refits it on the train bag, adds each candidate, fits it on the train bag and scores it on
-the validation bag (leave-one-bag-out), exactly as ``soft-diagnose TRAIN VAL --model BASE`` does.
+The bags come from ``soft-make-bags --programme generic --seed N`` (one experiment for every
+effect, the true parameters drawn from the seed), and each step is exactly what the README tells a
+user to type, with the commands' defaults (their ``main`` is called with the same arguments):
+
+    soft-identify TRAIN --out base.yaml
+    soft-diagnose TRAIN VAL --model base.yaml --json diag.json
+    soft-identify TRAIN --model base.yaml --add TOP --out next.yaml
+    soft-diagnose TRAIN VAL --model next.yaml --json diag2.json
+
+The whole benchmark (every effect, many seeds, the confusion table) is
+``benchmarks/bench_diagnose_generic.py``; these two cases are its CI subset (about 6 min on 2 cores).
 """
 
 from __future__ import annotations
 
-import functools
+import contextlib
+import io
+import json
 import sys
 from pathlib import Path
 
@@ -17,85 +26,75 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src" / "soft_model"))
-BAGS = REPO / "bags"
-
-HIDDEN = [
-    "hyperelastic_stiffening",
-    "radial_asymmetry",
-    "viscoelastic_creep",
-    "tip_payload",
-    "actuator_lag",
-    "sensor_bias",
-    "sensor_misalignment",
-    "coulomb_friction",
-]
 
 
-@functools.cache
-def _rank(effect: str) -> tuple[list, object]:
-    from soft_model.bags import read_experiment
-    from soft_model.core.effects import BASELINE, REGISTRY
-    from soft_model.core.model import build_model
-    from soft_model.sysid.models import coarse_model
-    from soft_model.sysid.ranking import RankSettings, rank_candidates
+def _run(fn, argv: list[str]) -> str:  # type: ignore[no-untyped-def]
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        rc = fn(argv)
+    assert rc == 0, (argv, out.getvalue()[-2000:])
+    return out.getvalue()
 
-    exps = []
-    for kind in ("train", "val"):
-        path = BAGS / f"{effect}_{kind}"
-        if not path.exists():
-            pytest.skip(f"{path} missing: run soft-make-bags --out bags/")
-        exps.append(read_experiment(path))
-    desc = read_experiment(BAGS / f"{effect}_train").description
-    start = coarse_model(
-        build_model(desc, {n: REGISTRY[n].initial_guess(desc).to_params() for n in BASELINE}), 6
+
+def _diagnose(train: Path, val: Path, model: Path, js: Path) -> tuple[list[dict], str]:
+    from soft_model.tools import diagnose_cli
+
+    text = _run(
+        diagnose_cli.main, [str(train), str(val), "--model", str(model), "--json", str(js), "--quiet"]
     )
-    ranking = rank_candidates(start, exps, None, RankSettings(n_workers=2))
-    return ranking.candidates, ranking
+    return json.loads(js.read_text())["candidates"], text
 
 
-# Known limitations, kept visible as xfail with their measured reason (none at present). Not found
-# at all (the fitted baseline absorbs the hidden effect, the bag hardly shows it, or the candidate
-# fit does not converge within its budget) ...
-NOT_FOUND: dict[str, str] = {}
-# ... and found first and significant, but adding it lowers the validation nrmse by less than half
-# (none at present: the experiments of bags/README.md expose every other effect)
-HALVING_NOT_REACHED = {
-    **NOT_FOUND,
-}
+def _bags(tmp: Path, hidden: str, seed: int) -> tuple[Path, Path]:
+    from soft_model.tools import make_bags
 
-
-def _params(known: dict[str, str]) -> list:
-    return [
-        pytest.param(e, marks=pytest.mark.xfail(reason=known[e], strict=False)) if e in known else e
-        for e in HIDDEN
-    ]
-
-
-@pytest.mark.timeout(900)
-@pytest.mark.parametrize("effect", _params(NOT_FOUND))
-def test_hidden_effect_ranks_first_and_significant(effect: str) -> None:
-    cands, info = _rank(effect)
-    table = "; ".join(
-        f"{c.effect} {100 * c.error_reduction:.0f}% {'sig' if c.significant else '-'}" for c in cands
+    _run(
+        make_bags.main, ["--out", str(tmp), "--programme", "generic", "--seed", str(seed), "--effect", hidden]
     )
-    assert cands[0].effect == effect, table
-    assert cands[0].significant, cands[0].evidence
+    return tmp / f"{hidden}_train", tmp / f"{hidden}_val"
 
 
-@pytest.mark.timeout(900)
-@pytest.mark.parametrize("effect", _params(HALVING_NOT_REACHED))
-def test_adding_hidden_effect_halves_validation_error(effect: str) -> None:
-    """Added and refitted on the train bag, the validation nrmse falls at least by half."""
-    cands, info = _rank(effect)
-    mine = next(c for c in cands if c.effect == effect)
-    print(f"{effect}: rank {cands.index(mine) + 1}, error_reduction {mine.error_reduction:+.3f}, "
-          f"significant {mine.significant}, held-out {info.baseline_nrmse_heldout:.4f} -> "
-          f"{mine.nrmse_test:.4f}")
-    assert mine.error_reduction >= 0.5, (mine.error_reduction, info.baseline_nrmse_heldout)
+def _baseline(tmp: Path, train: Path) -> Path:
+    from soft_model.tools import identify_cli
+
+    base = tmp / "base.yaml"
+    _run(identify_cli.main, [str(train), "--out", str(base), "--quiet"])
+    return base
 
 
-@pytest.mark.timeout(900)
-def test_nothing_hidden_nothing_significant() -> None:
-    cands, info = _rank("none")
-    sig = [c.effect for c in cands if c.significant]
-    assert not sig, "; ".join(f"{c.effect}: {c.evidence.get('verdict')}" for c in cands)
+@pytest.mark.timeout(1200)
+def test_nothing_hidden_nothing_significant(tmp_path: Path) -> None:
+    train, val = _bags(tmp_path, "none", 0)
+    cands, text = _diagnose(train, val, _baseline(tmp_path, train), tmp_path / "diag.json")
+    assert cands, text
+    named = [c["effect"] for c in cands if c["significant"] or c["verdict"] == "significant"]
+    assert not named, text
+    assert all(c["verdict"] in ("significant", "ambiguous", "absorbed", "not significant") for c in cands)
+
+
+PAIR = ("radial_asymmetry", "viscoelastic_creep")
+
+
+@pytest.mark.timeout(1800)
+def test_two_hidden_effects_are_found_in_turn(tmp_path: Path) -> None:
+    """Diagnose, add the top, refit, diagnose: one of the pair first, the other next, and nothing
+    that was not hidden is ever named significant."""
+    from soft_model.tools import identify_cli
+
+    hidden = "+".join(PAIR)
+    train, val = _bags(tmp_path, hidden, 0)
+    model = _baseline(tmp_path, train)
+    found: list[str] = []
+    for step in range(2):
+        cands, text = _diagnose(train, val, model, tmp_path / f"diag{step}.json")
+        sig = [c["effect"] for c in cands if c["significant"]]
+        assert sig and sig[0] in PAIR and sig[0] not in found, (step, found, text)
+        assert set(sig) <= set(PAIR), (step, text)
+        found.append(sig[0])
+        nxt = tmp_path / f"step{step + 1}.yaml"
+        _run(
+            identify_cli.main,
+            [str(train), "--model", str(model), "--add", sig[0], "--out", str(nxt), "--quiet"],
+        )
+        model = nxt
+    assert sorted(found) == sorted(PAIR)

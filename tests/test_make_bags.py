@@ -140,3 +140,13 @@ def test_drawn_truth_is_a_valid_model_near_the_library_values(hidden: str) -> No
 def test_generic_cli_refuses_a_too_short_duration(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     assert mb.main(["--out", str(tmp_path), "--programme", "generic", "--duration", "30"]) == 2
     assert "60 s" in capsys.readouterr().err
+
+
+def test_a_pair_of_hidden_effects_is_drawn_from_the_seed_and_bad_labels_are_refused(tmp_path: Path) -> None:
+    eff = mb.draw_truth("actuator_lag+viscoelastic_creep", 3)
+    assert {"actuator_lag", "viscoelastic_creep"} <= set(eff) and len(eff) == len(mb.BASELINE_PARAMS) + 2
+    assert eff != mb.draw_truth("actuator_lag+viscoelastic_creep", 4)
+    for bad in ("nope", "actuator_lag+actuator_lag", "a+b+c"):
+        with pytest.raises(ValueError):
+            mb.draw_truth(bad, 0)
+    assert mb.main(["--out", str(tmp_path), "--effect", "actuator_lag+viscoelastic_creep"]) == 2

@@ -21,10 +21,12 @@ from .fit import fit
 from .models import ModelSpec, model_effect_params, model_effects, with_effect
 from .output_error import FitSettings, fit_residuals
 from .parameters import param_names
-from .signals import signal_scales
+from .separation import parameter_contrast, separating_experiment
+from .signals import noise_std, signal_scales
 from .significance import significance
 from .simulation import heldout_errors
 from .starts import data_seed, reseed_collapsed_bending, switched_off
+from .verdicts import Refit, decide
 
 ProgressFn = Callable[[str, float], None]
 
@@ -48,13 +50,23 @@ class CandidateResult:
     replaces: list[str] = field(default_factory=list)
     error: str | None = None
     elapsed_s: float = 0.0
+    verdict: str = "not significant"
+    ambiguous_with: list[str] = field(default_factory=list)
+    separating_experiment: str | None = None
+    verdict_reason: str = ""
 
     def to_json(self, full: bool = True) -> dict[str, Any]:
         d: dict[str, Any] = {
             "effect": self.effect,
             "error_reduction": round(float(self.error_reduction), 4),
             "significant": bool(self.significant),
+            "verdict": self.verdict,
         }
+        if self.verdict == "ambiguous":
+            d["ambiguous_with"] = list(self.ambiguous_with)
+            d["separating_experiment"] = self.separating_experiment
+        if self.verdict_reason:
+            d["verdict_reason"] = self.verdict_reason
         if full:
             d.update(
                 {
@@ -108,6 +120,14 @@ class RankSettings:
             refitted from the start values: the training data say the effect matters, the
             held-out check says its pre-fit does not help, the signature of a pre-fit stopped in a
             poor minimum (e.g. a tip mass collapsed to zero while the sag was absorbed elsewhere).
+        reach, n_reach: every candidate within reach of the leader (its pre-fit lowers the
+            training cost by at least ``reach`` times the leader's fall) is refined too, up to
+            ``n_reach`` in all: the full refits, not the pre-fits, decide the ranking (a
+            stiffening law whose pre-fit holds the actuation gains explains little until they move).
+        leave_one_out: with two or more bags, a significant candidate must also hold (be
+            significant again, refitted on the others) when each other bag is left out in turn.
+        separate, n_separate: for the ``n_separate`` best ambiguous candidates, search the input
+            that tells the competing models apart (:mod:`~soft_model.sysid.separation`).
     """
 
     base_nfev: int = 10
@@ -129,6 +149,11 @@ class RankSettings:
     suspect_p: float = 0.05
     n_suspect: int = 1
     n_contest: int = 1
+    reach: float = 0.25
+    n_reach: int = 3
+    leave_one_out: bool = True
+    separate: bool = True
+    n_separate: int = 2
 
 
 def candidate_names(model: Any, registry: Mapping[str, Any] | None = None) -> list[str]:
@@ -202,6 +227,7 @@ class CandidateFit:
     result: CandidateResult
     train_cost: float
     start: CandidateStart | None
+    e_test: np.ndarray | None = None
 
 
 _STAGE_WORDS = {
@@ -306,7 +332,7 @@ def fit_candidate(job: CandidateJob) -> CandidateFit:
             error=None,
             elapsed_s=time.perf_counter() - t0,
         )
-        return CandidateFit(res, train_cost, CandidateStart(ModelSpec.of(best.model), typical))
+        return CandidateFit(res, train_cost, CandidateStart(ModelSpec.of(best.model), typical), held.e2)
     except Exception as exc:  # noqa: BLE001 - one failing candidate must not stop the ranking
         res = CandidateResult(
             effect=name,
@@ -424,6 +450,7 @@ def _refine(
         for r in ranked[settings.n_refine :]
         if not r.result.significant and r.result.evidence.get("p_value", 1.0) < settings.suspect_p
     ][: settings.n_suspect]
+    lead += within_reach(ranked, job0, settings, {id(r) for r in lead + suspects})
     if not (lead or suspects):
         return results
     start = CandidateStart(ModelSpec.of(model))
@@ -445,6 +472,129 @@ def _refine(
             r = nr
         out.append(r)
     return out
+
+
+def within_reach(
+    ranked: Sequence[CandidateFit], job0: CandidateJob, settings: RankSettings, taken: set[int]
+) -> list[CandidateFit]:
+    """Candidates (by pre-fit training cost, best first) whose pre-fit lowers the training cost by
+    at least ``settings.reach`` times the leader's fall, up to ``settings.n_reach`` with those
+    already ``taken`` (ids)."""
+    if not ranked:
+        return []
+    cost0 = 0.5 * float(np.sum(job0.base_train_res**2))
+    top = cost0 - ranked[0].train_cost
+    room = max(0, settings.n_reach - len(taken))
+    out = [
+        r
+        for r in ranked
+        if id(r) not in taken
+        and np.isfinite(r.train_cost)
+        and top > 0
+        and cost0 - r.train_cost >= settings.reach * top
+    ]
+    return out[:room]
+
+
+def _physical(model: Any) -> dict[str, Any]:
+    """The registry's start values (physical values from the description) of the model's effects."""
+    from soft_model.core.effects import REGISTRY
+
+    desc = model.description
+    return {n: REGISTRY[n].initial_guess(desc).to_params() for n in model_effects(model) if n in REGISTRY}
+
+
+def judge(
+    fits: list[CandidateFit], base: Any, held0: Any, job0: CandidateJob, settings: RankSettings
+) -> None:
+    """Verdicts (:func:`~soft_model.sysid.verdicts.decide`) of the ranked candidates, in place;
+    a separating experiment for each ambiguous one."""
+    block = max(3, int(round(settings.block_s * settings.out_hz)))
+    refits = [
+        Refit(f.result.effect, f.e_test, f.result.params, f.result.significant, f.result.error_reduction)
+        for f in fits
+        if f.e_test is not None
+    ]
+    base_params = model_effect_params(base.model)
+    physical = _physical(base.model)
+    noise = np.nanmedian(np.stack([noise_std(e.t_q, e.q) for e in job0.test]), axis=0)
+    n_sep = 0
+    pairs = sorted(
+        zip([f for f in fits if f.e_test is not None], refits, strict=True),
+        key=lambda p: -p[0].result.error_reduction,
+    )
+    for f, rf in pairs:
+        v = decide(rf, refits, held0.e2, base_params, physical, block, settings.t_min)
+        c = f.result
+        c.verdict, c.ambiguous_with, c.verdict_reason = v.verdict, list(v.ambiguous_with), v.reason
+        c.significant = v.verdict == "significant"
+        if (
+            v.verdict != "ambiguous"
+            or not settings.separate
+            or f.start is None
+            or n_sep >= settings.n_separate
+        ):
+            continue
+        n_sep += 1
+        rivals = {g.result.effect: g.start for g in fits if g.result.effect in v.ambiguous_with and g.start}
+        models = {c.effect: f.start.model.build()}
+        models.update({n: st.model.build() for n, st in rivals.items()})
+        if len(models) < 2:  # ambiguous with the model's own effects: the model without it
+            models["without it"] = base.model
+            c.verdict_reason = parameter_contrast(c.effect, c.params, base_params)
+        try:
+            c.separating_experiment = separating_experiment(models, noise, f_s=settings.f_s).text
+        except (ValueError, RuntimeError, FloatingPointError, np.linalg.LinAlgError) as exc:
+            c.separating_experiment = f"no separating experiment found ({exc})"
+
+
+def leave_one_out(
+    fits: list[CandidateFit],
+    exps: Sequence[Experiment],
+    model: Any,
+    settings: RankSettings,
+    progress: ProgressFn,
+) -> None:
+    """With two or more bags: each significant candidate refitted with every other bag left out in
+    turn (the default split left out the last) must be significant again, else its verdict
+    becomes "not significant" with the reason. In place."""
+    sig = [f for f in fits if f.result.significant and f.start is not None]
+    for i, left in enumerate(exps[:-1]):
+        if not sig:
+            return
+        train = [e for j, e in enumerate(exps) if j != i]
+        scales = signal_scales(left.q)
+        base = _refit_baseline(
+            model, train, settings, lambda m, x, n=left.name: progress(f"{n} left out: {m}", 0.9)
+        )
+        held = heldout_errors(base.model, [left], scales, settings.f_s)
+        job0 = CandidateJob(
+            effect="",
+            base=ModelSpec.of(base.model),
+            train=train,
+            test=[left],
+            scales_test=scales,
+            settings=settings,
+            base_train_res=base.residuals,
+            p0=base.n_params + base.n_x0,
+            e0_test=held.e2,
+            stage="pre",
+        )
+        jobs = [replace(job0, effect=f.result.effect, stage="full", start=f.start) for f in sig]
+        again = _run_candidates(jobs, settings.n_workers, progress, 0.9, 0.1)
+        for f, g in zip(sig, again, strict=True):
+            c = f.result
+            c.evidence[f"left_out_{left.name}"] = {
+                "heldout_reduction": g.result.error_reduction,
+                "significant": g.result.significant,
+            }
+            if not g.result.significant:
+                c.significant, c.verdict = False, "not significant"
+                c.verdict_reason = (
+                    f"does not hold with {left.name} left out (held-out nrmse "
+                    f"{100 * -g.result.error_reduction:+.0f}%)"
+                )
+        sig = [f for f in sig if f.result.significant]
 
 
 def rank_candidates(
@@ -495,6 +645,9 @@ def rank_candidates(
     results = _run_candidates(jobs, settings.n_workers, progress, 0.25, 0.5)
     t_pre = time.perf_counter()
     results = _refine(model, results, job0, settings, progress)
+    judge(results, base, held0, job0, settings)
+    if settings.leave_one_out and split is None and len(exps) >= 2:
+        leave_one_out(results, exps, model, settings, progress)
     out = sorted((r.result for r in results), key=lambda c: (-int(c.significant), -c.error_reduction))
     return Ranking(
         candidates=out,

@@ -263,11 +263,20 @@ def print_summary(result: dict[str, Any]) -> None:
         if m["candidates"]:
             print(f"   which effect is missing ({j.get('split')}):")
             for c in m["candidates"]:
-                print(
-                    f"     {c.effect:26s} {100 * c.error_reduction:6.1f}%  "
-                    f"{'SIGNIFICANT' if c.significant else 'not significant'}   "
-                    f"{c.evidence.get('verdict', '')}"
+                word = (
+                    "SIGNIFICANT"
+                    if c.significant
+                    else c.verdict.upper()
+                    if c.verdict in ("ambiguous", "absorbed")
+                    else "not significant"
                 )
+                why = c.verdict_reason or c.evidence.get("verdict", "")
+                print(f"     {c.effect:26s} {100 * c.error_reduction:6.1f}%  {word}   {why}")
+                if c.verdict == "ambiguous":
+                    print(
+                        f"       ambiguous with {', '.join(c.ambiguous_with)}: the data cannot tell which; "
+                        f"{c.separating_experiment or 'no separating experiment searched'}"
+                    )
             best = next((c for c in m["candidates"] if c.significant), None)
             if best:
                 print(

@@ -433,7 +433,6 @@ def programme(kind: str, duration: float = 30.0, design: str = "standard") -> tu
 # ----------------------------------------------------------------------------------------------
 
 
-
 SEGMENT_KINDS: tuple[str, ...] = (
     "step_one",
     "step_all",
@@ -626,20 +625,36 @@ def draw_hidden(hidden: str, rng: np.random.Generator, base: Mapping[str, Any]) 
     raise ValueError(f"hidden: got {hidden!r}, expected one of {sorted(HIDDEN)} or 'none'")
 
 
+def hidden_parts(hidden: str) -> list[str]:
+    """The effects of a hidden label: "none", one effect, or a pair "a+b"; ValueError otherwise."""
+    parts = [] if hidden == "none" else hidden.split("+")
+    bad = [h for h in parts if h not in HIDDEN]
+    if bad or len(set(parts)) != len(parts) or len(parts) > 2:
+        raise ValueError(f"hidden: got {hidden!r}, expected 'none', one of {sorted(HIDDEN)} or a pair 'a+b'")
+    return parts
+
+
+def _case_index(hidden: str) -> int:
+    """A stable number of a hidden label (random streams per case)."""
+    names, parts = sorted(WHAT), hidden_parts(hidden)
+    if len(parts) < 2:
+        return names.index(hidden)
+    return 100 + 16 * names.index(parts[0]) + names.index(parts[1])
+
+
 def draw_truth(hidden: str, seed: int) -> dict[str, dict[str, Any]]:
     """True effects of a generic case: the baseline of :data:`BASELINE_PARAMS` with every parameter
-    scaled by a random factor within +-:data:`DRAW_SPREAD`, plus ``hidden`` drawn by
-    :func:`draw_hidden` ("none": baseline only). Deterministic given ``seed``."""
-    if hidden != "none" and hidden not in HIDDEN:
-        raise ValueError(f"hidden: got {hidden!r}, expected one of {sorted(HIDDEN)} or 'none'")
-    rng = np.random.default_rng([int(seed), 7, sorted(WHAT).index(hidden)])
+    scaled by a random factor within +-:data:`DRAW_SPREAD`, plus the hidden effect (or both of a
+    pair "a+b") drawn by :func:`draw_hidden` ("none": baseline only). Deterministic given ``seed``."""
+    parts = hidden_parts(hidden)
+    rng = np.random.default_rng([int(seed), 7, _case_index(hidden)])
     eff: dict[str, dict[str, Any]] = {}
     for name, params in BASELINE_PARAMS.items():
         eff[name] = {
             p: _scaled(v, math.exp(rng.uniform(-DRAW_SPREAD, DRAW_SPREAD))) for p, v in params.items()
         }
-    if hidden != "none":
-        eff[hidden] = draw_hidden(hidden, rng, eff)
+    for h in parts:
+        eff[h] = draw_hidden(h, rng, eff)
     return eff
 
 
@@ -692,7 +707,7 @@ def simulate_generic(
     Returns the arrays of :func:`simulate_truth` plus ``segments`` (the programme's segments).
     """
     prog = generic_programme(kind, seed, duration)
-    rng = np.random.default_rng([int(seed), 11, 0 if kind == "train" else 1, sorted(WHAT).index(hidden)])
+    rng = np.random.default_rng([int(seed), 11, 0 if kind == "train" else 1, _case_index(hidden)])
     data = _simulate(
         generic_description(hidden), draw_truth(hidden, seed), prog.t, prog.pressures, rate, f_s, rng
     )
@@ -745,6 +760,10 @@ def _simulate(
     }
 
 
+def _what(hidden: str) -> str:
+    return WHAT.get(hidden) or " and ".join(f"{h} drawn from the seed" for h in hidden_parts(hidden))
+
+
 def write_bag(
     path: Path, data: dict[str, Any], hidden: str, kind: str, programme_name: str = "designed"
 ) -> None:
@@ -758,7 +777,7 @@ def write_bag(
     desc: RobotDescription = data["description"]
     t0_ns = 1_700_000_000_000_000_000
     note = (
-        f"SIMULATED data (soft-make-bags), not a recording. Hidden effect: {hidden} ({WHAT[hidden]}). "
+        f"SIMULATED data (soft-make-bags), not a recording. Hidden effect: {hidden} ({_what(hidden)}). "
         f"Programme: {programme_name}, {kind}. True model effects: {json.dumps(data['effects'])}"
     )
     text = (
@@ -871,6 +890,27 @@ def write_readme(out: Path, effects: Sequence[str], duration: float, rate: float
             lines.append(f"- `{h}`: {DESIGN_NOTES[h]}.")
     lines += [
         "",
+        "These designed pairs are examples of good experiment design: each exposes one effect. A",
+        "researcher whose model fails does not yet know which effect is missing, so the diagnosis is",
+        "benchmarked on one **generic programme** instead (`soft-make-bags --programme generic --seed N`):",
+        "what a lab runs once on a new robot. Every segment kind once, in an order and at levels drawn",
+        "from the seed, then more random segments until the bag is full: a pressure staircase on one",
+        "bellow, a fast step train over all bellows, a long hold then rest, a large bend released into",
+        "free oscillation, a slow ramp up and down of one bellow, a heading sweep, a chirp on one bellow",
+        "(up to 6-10 Hz), equal pressures on all bellows (elongation) and vacuum. Commands stay within",
+        f"{LIMITS.p_min / 1e3:.0f}..{LIMITS.p_max / 1e3:.0f} kPa and pass the regulators' first-order",
+        f"response ({1e3 * LIMITS.time_constant:.0f} ms); train {GENERIC_DURATION['train']:.0f} s, val "
+        f"{GENERIC_DURATION['val']:.0f} s (other draws), the trunk hanging down with nothing declared.",
+        "The seed also draws the true baseline (every parameter within",
+        f"+-{100 * DRAW_SPREAD:.0f} % of the one above) and the hidden effect's parameters (`draw_hidden`",
+        "in `soft_model/tools/make_bags.py`: e.g. a lag of 50-250 ms, a payload of 15-40 g); the truth",
+        f"is integrated at {GENERIC_F_S:.0f} Hz. `benchmarks/bench_diagnose_generic.py` runs the",
+        "documented loop on it for every effect and seed (`benchmarks/results/diagnose_generic.md`).",
+        "",
+        "```",
+        "soft-make-bags --out /tmp/g --programme generic --seed 3 --effect tip_payload",
+        "```",
+        "",
         "Regenerate (a few minutes; one pair with `--effect NAME`, repeatable; the README lists every",
         "pair found in the directory). The core's numerics have moved by rounding since the standard",
         "pairs were made (regenerated, their curvatures differ by ~1e-4 1/m): regenerate only the pairs",
@@ -926,9 +966,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(argv)
     effects = args.effect or (["none"] + list(HIDDEN))
     for e in effects:
-        if e != "none" and e not in HIDDEN:
+        try:
+            parts = hidden_parts(e)
+        except ValueError:
             print(
-                f"soft-make-bags: unknown effect {e!r}, expected one of {sorted(HIDDEN)} or 'none'",
+                f"soft-make-bags: unknown effect {e!r}, expected one of {sorted(HIDDEN)} or 'none'"
+                f" (or a pair 'a+b' with --programme generic)",
+                file=sys.stderr,
+            )
+            return 2
+        if len(parts) > 1 and args.programme != "generic":
+            print(
+                f"soft-make-bags: --effect {e}: pairs of hidden effects need --programme generic",
                 file=sys.stderr,
             )
             return 2
@@ -944,7 +993,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for e in effects:
             t0 = time.perf_counter()
             paths = make_generic_pair(out, e, args.seed, args.duration, args.rate)
-            truth = json.dumps(draw_truth(e, args.seed).get(e, {}))
+            truth = json.dumps({h: v for h, v in draw_truth(e, args.seed).items() if h in hidden_parts(e)})
             print(
                 f"{e} (seed {args.seed}, {truth}): {', '.join(str(p) for p in paths)} "
                 f"({time.perf_counter() - t0:.1f} s)"
