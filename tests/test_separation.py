@@ -136,3 +136,33 @@ def test_a_candidate_that_trades_the_damping_within_noise_is_ambiguous_with_it()
     # worse than the model without it beyond noise: not significant whatever it trades
     worse = vd.Refit("actuator_lag", _e(2.0, seed=7), with_lag, False, -0.4)
     assert vd.decide(worse, [worse], _e(1.0, seed=8), base, BASE, block=20).verdict == "not significant"
+
+
+def test_candidates_within_reach_of_the_leader_are_refitted_too() -> None:
+    """Baseline training cost 100; the leader's pre-fit lowers it by 50: a fall of 20 is within a
+    quarter of that (12.5), a fall of 5 is not; a failed fit never is; the cap counts the taken."""
+    from soft_model.sysid.ranking import (
+        CandidateFit,
+        CandidateJob,
+        CandidateResult,
+        RankSettings,
+        within_reach,
+    )
+
+    res = np.full(200, 1.0)  # 0.5 * sum = 100
+    job0 = CandidateJob("", None, [], [], np.ones(3), RankSettings(), res, 4, np.ones(3), "pre")  # type: ignore[arg-type]
+
+    def fit(name: str, cost: float) -> CandidateFit:
+        return CandidateFit(CandidateResult(name, 0.0, False, 0.0, 0.0, 1, {}), cost, None)
+
+    ranked = [fit("lead", 50.0), fit("near", 80.0), fit("far", 95.0), fit("failed", float("inf"))]
+    got = within_reach(ranked, job0, RankSettings(reach=0.25, n_reach=3), {id(ranked[0])})
+    assert [f.result.effect for f in got] == ["near"]
+    assert within_reach(ranked, job0, RankSettings(reach=0.25, n_reach=1), {id(ranked[0])}) == []
+    assert [
+        f.result.effect for f in within_reach(ranked, job0, RankSettings(reach=0.05, n_reach=4), set())
+    ] == [
+        "lead",
+        "near",
+        "far",
+    ]
