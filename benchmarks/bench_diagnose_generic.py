@@ -243,7 +243,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="1 seed per effect and 2 with nothing hidden")
     ap.add_argument("--effect", action="append", default=None, help="only these hidden effects (repeatable)")
     ap.add_argument("--seeds", type=int, nargs="*", default=None, help="these seeds (default 0-4, none 0-9)")
-    ap.add_argument("--resume", action="store_true", help="keep the cases already in the results file")
+    ap.add_argument(
+        "--resume",
+        action="append",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="JSON",
+        help="keep the cases already in the results file (or in these results files: merge runs)",
+    )
     ap.add_argument("--out", default=None, help="results stem (default benchmarks/results/diagnose_generic)")
     args = ap.parse_args(argv)
     effects = args.effect or ["none", *HIDDEN]
@@ -260,9 +268,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     stem.parent.mkdir(parents=True, exist_ok=True)
     done: list[Case] = []
-    if args.resume and stem.with_suffix(".json").exists():
-        for d in json.loads(stem.with_suffix(".json").read_text())["cases"]:
-            done.append(Case(**d))
+    for src in args.resume or []:
+        path = Path(src) if src else stem.with_suffix(".json")
+        if path.exists():
+            done += [Case(**d) for d in json.loads(path.read_text())["cases"]]
     have = {(c.hidden, c.seed) for c in done}
     todo = [x for x in todo if x not in have]
     cmd = "nice python benchmarks/bench_diagnose_generic.py " + " ".join(
@@ -295,6 +304,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if bar:
         bar.close()
     summ = summarize(done)
+    stem.with_suffix(".json").write_text(
+        json.dumps({"command": cmd, "summary": summ, "cases": [asdict(x) for x in done]}, indent=1)
+    )
+    write_markdown(stem.with_suffix(".md"), done, summ, cmd)
     print(json.dumps({k: v for k, v in summ.items() if k != "per_effect"}, indent=1))
     return 0
 
