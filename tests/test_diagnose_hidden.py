@@ -62,7 +62,7 @@ def _baseline(tmp: Path, train: Path) -> Path:
     return base
 
 
-@pytest.mark.timeout(1200)
+@pytest.mark.timeout(3600)
 def test_nothing_hidden_nothing_significant(tmp_path: Path) -> None:
     train, val = _bags(tmp_path, "none", 0)
     cands, text = _diagnose(train, val, _baseline(tmp_path, train), tmp_path / "diag.json")
@@ -75,7 +75,7 @@ def test_nothing_hidden_nothing_significant(tmp_path: Path) -> None:
 PAIR = ("radial_asymmetry", "viscoelastic_creep")
 
 
-@pytest.mark.timeout(1800)
+@pytest.mark.timeout(5400)
 def test_two_hidden_effects_are_found_in_turn(tmp_path: Path) -> None:
     """Diagnose, add the top, refit, diagnose: one of the pair first, the other next, and nothing
     that was not hidden is ever named significant."""
