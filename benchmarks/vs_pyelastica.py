@@ -58,6 +58,7 @@ from soft_model.core.description import LinkDescription, RobotDescription  # noq
 from soft_model.core.dynamics import Body, SpatialSettings, Workspace, mass_matrix  # noqa: E402
 from soft_model.core.effects import REGISTRY  # noqa: E402
 from soft_model.core.effects.base import (  # noqa: E402
+    CompiledKernels,
     EffectBase,
     EvalContext,
     check_keys,
@@ -130,7 +131,7 @@ class EndMoment(EffectBase):
     def force_jacobians(self, ctx: EvalContext) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros((self.nq, self.nq)), np.zeros((self.nq, self.nq))
 
-    def compiled_params(self) -> tuple[int, np.ndarray]:
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray]:
         """The same force in the fast path's generic tip-wrench form (runs compiled)."""
         return compiled_tip_wrench(self.moment, np.zeros(3), RAMP_T, RAMP_S)
 
@@ -174,7 +175,7 @@ class RodElasticity(EffectBase):
     def force_jacobians(self, ctx: EvalContext) -> tuple[np.ndarray, np.ndarray]:
         return self._K(), np.zeros((3, 3))
 
-    def compiled_params(self) -> tuple[int, np.ndarray]:
+    def compiled_params(self) -> tuple[CompiledKernels, np.ndarray]:
         """The same force as a constant-coefficient linear term of the fast path (runs compiled)."""
         return compiled_linear(self._K())
 

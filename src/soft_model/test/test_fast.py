@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 from numba import njit
 
-from soft_model.core import fast
 from soft_model.core.compiled import evaluate as compiled_eval
+from soft_model.core.compiled.pack import pack
 from soft_model.core.description import trunk_description
 from soft_model.core.dynamics import SpatialSettings
 from soft_model.core.effects.base import CompiledKernels, EffectBase, check_keys, compiled_linear, per_link
@@ -117,7 +117,7 @@ def test_effect_without_compiled_params_falls_back_to_python(monkeypatch):
     model = build_model(
         desc, {**{n: p[n] for n in COMBOS[0]}, "user_damping": p["rayleigh_damping"]}, SpatialSettings(12)
     )
-    assert fast.pack(model) is None
+    assert pack(model) is None
     assert not TrapezoidStepper(model).fast
     with pytest.raises(ValueError, match="time.fast"):
         TrapezoidStepper(model, TimeSettings(fast=True))

@@ -17,8 +17,8 @@ from typing import Any, ClassVar
 import numpy as np
 import pytest
 
-from soft_model.core import fast
 from soft_model.core.compiled import evaluate as compiled_eval
+from soft_model.core.compiled.pack import pack
 from soft_model.core.dynamics import SpatialSettings
 from soft_model.core.effects import REGISTRY
 from soft_model.core.effects.base import (
@@ -148,7 +148,7 @@ def test_user_effects_with_generic_compiled_forms_run_compiled(follower, monkeyp
     effects["test_spring"] = {"k": 2e-4}
     effects["test_wrench"] = {"follower": follower}
     model = build_model(desc, effects, SpatialSettings(8))
-    assert fast.pack(model) is not None
+    assert pack(model) is not None
     ws = model.workspace()
     st = TrapezoidStepper(model)
     rng = np.random.default_rng(1)

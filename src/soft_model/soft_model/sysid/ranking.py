@@ -351,10 +351,10 @@ def fit_candidate(job: CandidateJob) -> CandidateFit:
 def job_cost(job: CandidateJob) -> float:
     """Rough relative cost of a candidate job: parameters x (20 on the Python path, else 1)."""
     try:
-        from soft_model.core import fast
+        from soft_model.core.compiled.pack import pack
 
         m = with_effect(job.base.build(), job.effect)
-        slow = fast.pack(m) is None
+        slow = pack(m) is None
         n_p = sum(int(np.asarray(e.theta()).size) for e in m.effects.values())
     except Exception:  # noqa: BLE001 - an estimate only
         slow, n_p = False, 1
