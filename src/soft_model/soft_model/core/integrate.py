@@ -81,8 +81,9 @@ class TimeSettings:
             stopping test: both give the trapezoid solution to the Newton tolerance.
         ref_method: "DOP853" or "Radau" for the reference.
         ref_rtol, ref_atol: tolerances of the reference.
-        gravity_stiffness: add d f_g/dq (forward differences of the sweep, nq sweeps without C)
-            to the Newton matrix whenever it is rebuilt: fewer Newton iterations on long arms.
+        gravity_stiffness: add d f_g/dq (seed eq. 3.70; forward differences of the sweep, nq
+            sweeps without C) to the Newton matrix whenever it is rebuilt: 3-8 % fewer Newton
+            iterations for 1.5-3.3x the CPU (``benchmarks/bench_gravity_stiffness.py``), so off.
         fast: the compiled path (``core/compiled``): None = whenever every effect of the model
             runs compiled (``compiled_params`` with kernels the generated dispatcher knows; else the
             Python path, ``SimResult.info["why_python"]`` says why), True = required, False = never.
