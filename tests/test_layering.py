@@ -58,7 +58,8 @@ def _modules(pkg: str, sub: str) -> Iterator[tuple[str, Path]]:
 CORE = [m for pkg in PACKAGES for m in _modules(pkg, "core")]
 TOOLS = [m for pkg in PACKAGES for m in _modules(pkg, "tools")]
 SYSID = list(_modules("soft_model", "sysid"))
-IMPORTABLE = [name for name, _ in CORE + TOOLS + SYSID] + ["soft_model.conversions"]
+BAGS = list(_modules("soft_model", "bags"))  # every tool's bag I/O: no rclpy either
+IMPORTABLE = [name for name, _ in CORE + TOOLS + SYSID + BAGS] + ["soft_model.conversions"]
 
 
 # --------------------------------------------------------------------------------------------------
