@@ -81,8 +81,9 @@ def main() -> int:
         "ranking_timing_s": {k: round(float(v), 1) for k, v in timing.items()},
         "prefit_rate": j.get("prefit_rate"),
         "candidate_table": cands,
-        "goal_s": 120.0,
-        "met": t_diag <= 120.0,
+        "goal_s": 90.0,
+        "met": t_diag <= 90.0,
+        "integrator": j.get("integrator"),
         "top_candidate": j["candidates"][0]["effect"] if j["candidates"] else None,
         "top_significant": j["candidates"][0]["significant"] if j["candidates"] else None,
         "nrmse": j["metrics"]["nrmse"],
@@ -120,11 +121,13 @@ def main() -> int:
             for c in cands
         ),
         "",
-        f"Goal: diagnose <= 120 s: {'met' if result['met'] else 'NOT met'}. Top candidate: "
+        f"Goal: diagnose <= 90 s: {'met' if result['met'] else 'NOT met'}. Top candidate: "
         f"{result['top_candidate']} (significant: {result['top_significant']}).",
         f"Registry effects considered: {len(REGISTRY)}.",
         "",
         f"Candidate pre-fits integrated at: {result['prefit_rate']}.",
+        f"Integrator (discretisation error below the noise): {(result['integrator'] or {}).get('f_s')} Hz, "
+        f"error bound {(result['integrator'] or {}).get('error_bound')}.",
         "",
         "How the ranking saves time (soft_model/sysid/ranking.py, fit.py): the candidate-only pre-fits "
         "run the integrator at 50 Hz where that changes the baseline's training cost by at most 2 % "

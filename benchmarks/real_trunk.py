@@ -1,261 +1,177 @@
-"""The identify -> diagnose -> add an effect loop on the thesis's real one-link trunk recordings.
+"""The documented identify -> diagnose -> add loop on the thesis's real one-link trunk recordings.
 
 Data (never copied into the repo): ``<repo>/../shared/data/caasenbrood_trunk/``
 ``openloop_p123_first25s`` (forced run, 250 Hz, kappa_x, kappa_y from the IMU) and ``oscill_b17``
-(free oscillation released from ~17 deg, 1 kHz, kappa_x only; its kappa_y column is a
-placeholder 0 and is not used).
+(free oscillation released from ~17 deg, 1 kHz, kappa_x only: the bending direction was not
+recorded).
 
-Steps:
-  0. baseline (gravity, linear_elasticity, rayleigh_damping, pneumatic_actuation) identified on
-     the forced run + the free oscillation (initial state of the oscillation estimated);
-  1. diagnosis of the baseline: metrics, failures, findings, candidate ranking (candidates fitted
-     on the first 60 % of the forced run + the oscillation, scored on the last 40 % of the run);
-  2. greedily add the best significant candidate, refit on both recordings, diagnose again;
-     repeat until no candidate is significant or ``--steps`` is reached.
+Exactly the commands of docs/tutorial.md ("Real data"), with their defaults, run through their
+entry points (``main(argv)``, what the console scripts call):
 
-Writes benchmarks/results/real_trunk.json, real_trunk.md and a report in
-benchmarks/results/real_trunk_report/.
+  0. ``soft-identify FORCED OSC --hold-out 0.4 --out step0.yaml``: the baseline, fitted on the
+     first 60 % of each recording, its error on the last 40 % of the forced run printed;
+  k. ``soft-diagnose FORCED --model stepK.yaml --json diagK.json``: the candidates, fitted on the
+     first 60 % of the forced run and scored on the rest; if one is significant,
+     ``soft-identify FORCED OSC --hold-out 0.4 --model stepK.yaml --add TOP --out stepK+1.yaml``.
 
-    python benchmarks/real_trunk.py [--steps 3] [--quick]
+Writes benchmarks/results/real_trunk.json and real_trunk.md (or ``--out``).
+
+    python benchmarks/real_trunk.py [--steps 4] [--quick]
+
+``--quick`` (CI): two candidates (``--candidates sensor_bias,sensor_misalignment``), one step.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import json
-import math
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+import yaml
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 sys.path.insert(0, str(REPO / "src" / "soft_model"))
 DATA = (REPO / ".." / "shared" / "data" / "caasenbrood_trunk").resolve()
+FORCED, OSC = DATA / "openloop_p123_first25s", DATA / "oscill_b17"
 
 THESIS = {"hookean_curvature_rms": 1.79, "hyperelastic_curvature_rms": 0.21, "note": "full 40 s forced run"}
 
 
-def load(quick: bool = False) -> tuple[list[Any], Any]:
-    """(experiments [forced, oscillation], description). ``quick``: first 8 s of the forced run, 100 Hz."""
-    from dataclasses import replace
-
-    from soft_model.bags import read_experiment
-
-    forced = read_experiment(DATA / "openloop_p123_first25s")
-    osc = read_experiment(DATA / "oscill_b17")
-    desc = forced.description
-    ef = forced
-    if quick:
-        ef = ef.window(0.0, 8.0)
-    # 250 Hz -> 125 Hz keeps the 7-8 Hz bending mode and halves the work
-    step = 4 if quick else 2
-    ef = ef.subsampled(step)
-    q = osc.q.copy()
-    q[:, 2] = np.nan  # kappa_y of the oscillation is not measured
-    eo = replace(osc, q=q)
-    return [ef, eo], desc
+def _run(main: Any, argv: list[str], log: list[str]) -> str:
+    """Run a command's entry point, keep and return its standard output; raise on a non-zero exit."""
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(argv)
+    out = buf.getvalue()
+    log.append("$ " + " ".join(a.replace(str(DATA), "$DATA") for a in argv) + "\n" + out)
+    print(log[-1], flush=True)
+    if code != 0:
+        raise RuntimeError(f"exit {code}: {' '.join(argv)}")
+    return out
 
 
-def curvature_rms(model: Any, exp: Any, f_s: float) -> dict[str, float]:
-    """Curvature RMS errors [1/m] of an open-loop simulation of a forced run (thesis metric: both axes)."""
-    from soft_model.sysid.metrics import compute_metrics
-    from soft_model.sysid.simulation import signal_sets
+def identify(out: Path, step: int, model: Path | None, add: str | None, log: list[str]) -> dict[str, Any]:
+    """``soft-identify FORCED OSC --hold-out 0.4 [--model M --add E] --out stepN.yaml``; its figures."""
+    from soft_model.tools.identify_cli import main
 
-    s = signal_sets(model, [exp], f_s=f_s)[0]
-    m = compute_metrics([s])
-    e = s.error()[:, 1:3]
-    both = float(np.sqrt(np.nanmean(e**2)))
+    path = out / f"real_trunk_step{step}.yaml"
+    argv = [str(FORCED), str(OSC), "--hold-out", "0.4", "--quiet", "--out", str(path)]
+    if model is not None:
+        argv += ["--model", str(model), "--add", str(add)]
+    t0 = time.perf_counter()
+    _run(main, argv, log)
+    fit = yaml.safe_load(path.read_text())["fit"]
+    held = fit["heldout"][f"{FORCED.name}[test]"]
     return {
-        "kappa_x": m["q_rms"].get("link1_curvature_x"),
-        "kappa_y": m["q_rms"].get("link1_curvature_y"),
-        "both": both,
-        "nrmse": m["nrmse"],
+        "step": step,
+        "command": "soft-identify " + " ".join(a.replace(str(DATA), "$DATA") for a in argv),
+        "model": str(path),
+        "effects": list(yaml.safe_load(path.read_text())["effects"]),
+        "heldout_curvature_rms": held["curvature_rms"],
+        "heldout_q_rms": held["q_rms"],
+        "heldout_nrmse": held["nrmse"],
+        "training_cost": fit["cost"],
+        "parent_cost": fit.get("parent_cost"),
+        "start": fit.get("start"),
+        "starts_tried": fit.get("starts_tried"),
+        "integrator": fit.get("integrator"),
+        "warnings": fit["warnings"],
+        "identify_s": round(time.perf_counter() - t0, 1),
     }
 
 
-def oscillation_rms_deg(
-    model: Any, exp: Any, x0: Any, length: float
-) -> float:
-    """RMS error of the bending angle [deg] on the free oscillation (from the fitted initial state)."""
-    from soft_model.sysid.simulation import simulate_experiment
+def diagnose(out: Path, step: int, model: Path, candidates: str | None, log: list[str]) -> dict[str, Any]:
+    """``soft-diagnose FORCED --model stepN.yaml --json diagN.json``; its candidates."""
+    from soft_model.tools.diagnose_cli import main
 
-    q0, qd0 = (None, None) if x0 is None else (x0.q0, x0.qd0)
-    y = simulate_experiment(model, exp, f_s=1000.0, q0=q0, qd0=qd0).y
-    e = (exp.q[:, 1] - y[:, 1]) * length
-    return float(math.degrees(np.sqrt(np.nanmean(e**2))))
+    js = out / f"real_trunk_diag{step}.json"
+    argv = [str(FORCED), "--model", str(model), "--json", str(js), "--quiet"]
+    if candidates:
+        argv += ["--candidates", candidates]
+    t0 = time.perf_counter()
+    _run(main, argv, log)
+    j = json.loads(js.read_text())
+    return {
+        "command": "soft-diagnose " + " ".join(a.replace(str(DATA), "$DATA") for a in argv),
+        "findings": j.get("findings", [])[:6],
+        "candidates": [
+            {k: c.get(k) for k in ("effect", "error_reduction", "significant")}
+            | {"verdict": (c.get("evidence") or {}).get("verdict")}
+            for c in j["candidates"]
+        ],
+        "integrator": j.get("integrator"),
+        "diagnose_s": round(time.perf_counter() - t0, 1),
+    }
+
+
+def write_results(out: Path, name: str, steps: list[dict[str, Any]], t_all: float) -> None:
+    result = {
+        "data": str(DATA),
+        "thesis": THESIS,
+        "steps": steps,
+        "elapsed_s": round(time.perf_counter() - t_all, 1),
+    }
+    (out / f"{name}.json").write_text(json.dumps(result, indent=2, default=float))
+    md = [
+        "# Real trunk recordings: the documented identify -> diagnose -> add loop",
+        "",
+        "Data: `../shared/data/caasenbrood_trunk/` (forced run, first 25 s of 40; free oscillation 0.6 s). "
+        "Every model is fitted on the first 60 % of both recordings (`--hold-out 0.4`); the error is the "
+        "held-out last 40 % of the forced run, both curvature axes. Commands (`$DATA` = the data directory):",
+        "",
+        "| step | command | effects | held-out curvature RMS [1/m] | training cost | integrator [Hz] "
+        "| top candidate |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for s in steps:
+        top = next((c for c in s.get("diagnosis", {}).get("candidates", []) if c["significant"]), None)
+        fs = (s.get("integrator") or {}).get("f_s")
+        md.append(
+            f"| {s['step']} | `{s['command']}` | {', '.join(s['effects'])} | "
+            f"{s['heldout_curvature_rms']:.3f} | "
+            f"{s['training_cost']:.4g} | {fs} | "
+            + (f"{top['effect']} (-{100 * top['error_reduction']:.0f}%) |" if top else "none significant |")
+        )
+    md += [
+        "",
+        f"Thesis (full 40 s run): Hookean {THESIS['hookean_curvature_rms']} 1/m, hyper-elastic "
+        f"{THESIS['hyperelastic_curvature_rms']} 1/m.",
+        f"Total time {result['elapsed_s']} s (`python benchmarks/real_trunk.py`).",
+        "",
+    ]
+    (out / f"{name}.md").write_text("\n".join(md))
 
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--steps", type=int, default=3, help="effects to add greedily")
-    ap.add_argument(
-        "--quick", action="store_true", help="reduced run (CI): 8 s of the forced run, 2 candidates"
-    )
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--steps", type=int, default=4, help="effects to add at most")
+    ap.add_argument("--quick", action="store_true", help="CI: two candidates, one step")
     ap.add_argument("--out", default=str(HERE / "results"))
     args = ap.parse_args()
-
-    from soft_model.core.effects import BASELINE, REGISTRY
-    from soft_model.core.model import build_model
-    from soft_model.sysid.analysis import analyze
-    from soft_model.sysid.experiment import Split, split_in_time
-    from soft_model.sysid.fit import fit
-    from soft_model.sysid.models import coarse_model, with_effect
-    from soft_model.sysid.output_error import FitSettings
-    from soft_model.sysid.ranking import RankSettings, rank_candidates
-    from soft_model.sysid.simulation import signal_sets
-    from soft_model.tools.diagnose_cli import ranking_info
-    from soft_model.tools.modelfile import ModelFile, save_model_file
-
-    t_all = time.perf_counter()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    exps, desc = load(args.quick)
-    forced, osc = exps
-    f_s = 125.0
-    cands_all = ["sensor_bias", "sensor_misalignment"] if args.quick else None
-    model = coarse_model(
-        build_model(desc, {n: REGISTRY[n].initial_guess(desc).to_params() for n in BASELINE}), 6
-    )
-    settings = FitSettings(f_s=f_s, max_nfev=6 if args.quick else 10, n_workers=args.workers)
-    steps: list[dict[str, Any]] = []
-    ts = split_in_time([forced], 0.6)
-    split = Split([ts.train[0], osc], [ts.test[0]], "first 60 % of the forced run + the oscillation")
-    report_models = []
-    def write_results() -> None:
-        final = steps[-1]
-        result = {
-            "data": str(DATA),
-            "quick": args.quick,
-            "thesis": THESIS,
-            "steps": steps,
-            "elapsed_s": round(time.perf_counter() - t_all, 1),
-        }
-        name = "real_trunk_quick" if args.quick else "real_trunk"
-        (out / f"{name}.json").write_text(json.dumps(result, indent=2, default=float))
-        md = [
-            "# Real trunk recordings: identify, diagnose, add effects",
-            "",
-            f"Data: `../shared/data/caasenbrood_trunk/` (forced run first {forced.duration:.0f} s, "
-            "free oscillation "
-            "0.6 s). Baseline identified on both; candidates fitted on the first 60 % of the forced run "
-            "+ the "
-            "oscillation and scored on the last 40 % of the forced run.",
-            "",
-            "| step | effects | curvature RMS both axes [1/m] | kappa_x | kappa_y | oscillation RMS [deg] "
-            "| best candidate |",
-            "|---|---|---|---|---|---|---|",
-        ]
-        for s in steps:
-            best = next((c for c in s.get("candidates", []) if c["significant"]), None)
-            md.append(
-                f"| {s['step']} | {', '.join(s['effects'])} | {s['curvature_rms']['both']:.3f} | "
-                f"{s['curvature_rms']['kappa_x']:.3f} | {s['curvature_rms']['kappa_y']:.3f} | "
-                f"{s['oscillation_rms_deg']:.2f} | "
-                + (f"{best['effect']} (-{100 * best['error_reduction']:.0f}%) |" if best else "- |")
-            )
-        md += [
-            "",
-            f"Thesis (full 40 s run): Hookean {THESIS['hookean_curvature_rms']} 1/m, hyper-elastic "
-            f"{THESIS['hyperelastic_curvature_rms']} 1/m; free oscillation 0.19 deg (17 deg release).",
-            f"Final model: {', '.join(final['effects'])}; "
-            f"curvature RMS {final['curvature_rms']['both']:.3f} 1/m.",
-            f"Total time {result['elapsed_s']} s.",
-            "",
-        ]
-        (out / f"{name}.md").write_text("\n".join(md))
-        print("\n".join(md))
-
-    starts = [model]
-    for step in range(args.steps + 1):
-        t0 = time.perf_counter()
-        # every start (after step 0: the candidate's fitted model, and the previous model with the
-        # candidate's effect added at its fitted values), keep the lower training cost: the model
-        # with the added effect nests the previous one, so its refit must not end above it
-        fits = [fit(m, exps, settings) for m in starts]
-        res = min(fits, key=lambda r: r.cost)
-        model = res.model
-        cr = curvature_rms(model, forced, f_s)
-        osc_deg = oscillation_rms_deg(model, osc, res.x0[1], desc.links[0].length)
-        sets = signal_sets(model, [forced], f_s=f_s)
-        ana = analyze(sets)
-        entry: dict[str, Any] = {
-            "step": step,
-            "effects": list(model.effects),
-            "fit_s": round(time.perf_counter() - t0, 1),
-            "curvature_rms": cr,
-            "oscillation_rms_deg": osc_deg,
-            "fit_warnings": res.warnings,
-            "training_cost": float(res.cost),
-            "training_cost_per_start": [float(r.cost) for r in fits],
-            "params": {n: float(v) for n, v in zip(res.names, res.theta, strict=True)},
-            "findings": ana["findings"][:6],
-        }
-        save_model_file(
-            out / f"real_trunk_step{step}.yaml",
-            ModelFile.from_model(model, res.fit_section(["openloop_p123_first25s", "oscill_b17"])),
-        )
-        if step == args.steps:
-            steps.append(entry)
-            report_models.append((f"step {step}", model, sets, ana, None, None))
+    name = "real_trunk_quick" if args.quick else "real_trunk"
+    candidates = "sensor_bias,sensor_misalignment" if args.quick else None
+    n_steps = 1 if args.quick else args.steps
+    t_all = time.perf_counter()
+    log: list[str] = []
+    steps = [identify(out, 0, None, None, log)]
+    for k in range(n_steps):
+        steps[-1]["diagnosis"] = diagnose(out, k, Path(steps[-1]["model"]), candidates, log)
+        write_results(out, name, steps, t_all)
+        top = next((c for c in steps[-1]["diagnosis"]["candidates"] if c["significant"]), None)
+        if top is None:
             break
-        t1 = time.perf_counter()
-        ranking = rank_candidates(
-            model,
-            exps,
-            cands_all,
-            RankSettings(n_workers=args.workers, f_s=f_s, cand_nfev=4 if args.quick else 6),
-            split=split,
-        )
-        cands, info = ranking.candidates, ranking_info(ranking)
-        entry["ranking_s"] = round(time.perf_counter() - t1, 1)
-        entry["candidates"] = [c.to_json(full=False) | {"verdict": c.evidence.get("verdict")} for c in cands]
-        entry["heldout_nrmse_refit"] = info["baseline_nrmse_heldout"]
-        steps.append(entry)
-        report_models.append((f"step {step}", model, sets, ana, cands, info))
-        write_results()
-        best = next((c for c in cands if c.significant), None)
-        print(
-            f"step {step}: {', '.join(model.effects)}: curvature RMS {cr['both']:.3f} 1/m "
-            f"(x {cr['kappa_x']:.3f}, y {cr['kappa_y']:.3f}), oscillation {osc_deg:.2f} deg; "
-            f"best candidate {best.effect if best else None}",
-            flush=True,
-        )
-        if best is None:
-            break
-        # continue from the candidate's fitted model (all its parameters, re-seeded ones included)
-        # and from this step's model with the candidate added at its fitted values
-        starts = [
-            coarse_model(build_model(desc, best.params), 6),
-            with_effect(model, best.effect, best.params[best.effect]),
-        ]
-    write_results()
-    if not args.quick:
-        from soft_model.tools.report import write_report
-
-        models = []
-        for label, m, sets, ana, cands, info in report_models:
-            from soft_model.tools.diagnose_cli import model_json
-
-            models.append(
-                {
-                    "name": label,
-                    "path": label,
-                    "sets": sets,
-                    "analysis": ana,
-                    "candidates": cands,
-                    "rank_info": info,
-                    "after": {},
-                    "json": model_json(m, ana, cands, info, label),
-                }
-            )
-        write_report(
-            out / "real_trunk_report", {"models": models, "bags": [str(DATA / "openloop_p123_first25s")]}
-        )
+        steps.append(identify(out, k + 1, Path(steps[-1]["model"]), top["effect"], log))
+    write_results(out, name, steps, t_all)
+    (out / f"{name}_log.txt").write_text("\n".join(log))
+    print((out / f"{name}.md").read_text())
     return 0
 
 

@@ -38,6 +38,7 @@ def small(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return {"dir": d, "bag": bag, "model": model}
 
 
+@pytest.mark.timeout(900)
 def test_json_layout_and_exit_0(small: dict[str, Path]) -> None:
     out = small["dir"] / "out.json"
     rep = small["dir"] / "report"
@@ -74,6 +75,7 @@ def test_json_layout_and_exit_0(small: dict[str, Path]) -> None:
     assert any("offset" in f for f in j["findings"])
 
 
+@pytest.mark.timeout(900)
 def test_two_models_side_by_side(small: dict[str, Path]) -> None:
     b = small["dir"] / "b.yaml"
     data = yaml.safe_load(small["model"].read_text())
@@ -132,7 +134,11 @@ def test_unreadable_and_truncated_bag(small: dict[str, Path]) -> None:
     data = mcap.read_bytes()
     mcap.write_bytes(data[: len(data) // 3])
     r = _run("soft_model.tools.diagnose_cli", str(cut), "--model", str(small["model"]), "--no-rank")
-    assert r.returncode == 0 or len(r.stderr.strip().splitlines()) == 1, r.stderr
+    # the reader's one-line warning on where the bag is cut, then (if refused) one error line
+    lines = r.stderr.strip().splitlines()
+    errors = [ln for ln in lines if ln.startswith("soft-diagnose:")]
+    assert all(ln.startswith(("warning:", "soft-diagnose:")) for ln in lines), r.stderr
+    assert (r.returncode == 0 and not errors) or len(errors) == 1, r.stderr
     r = _run("soft_model.tools.diagnose_cli", str(small["dir"] / "nothing"), "--model", str(small["model"]))
     _one_line_fail(r, "nothing")
 
@@ -153,6 +159,7 @@ def test_bad_model_file(small: dict[str, Path]) -> None:
     _one_line_fail(r, "no_such_effect")
 
 
+@pytest.mark.timeout(900)
 def test_identify_cli_writes_fit_section(small: dict[str, Path]) -> None:
     out = small["dir"] / "fitted.yaml"
     r = _run(

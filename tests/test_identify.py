@@ -198,3 +198,31 @@ def test_equation_error_fits_friction_along_the_measured_path(monkeypatch: pytes
     blind = rebuild(start, model_effects(start))
     fitted, _ = equation_error(blind, [clean], ridge=0.0)
     np.testing.assert_allclose(model_effects(fitted)["coulomb_friction"].mu.ravel(), mu0)
+
+
+@pytest.mark.timeout(900)
+def test_add_never_fits_its_training_data_worse_than_its_parent(tmp_path: Path) -> None:
+    """``soft-identify --model base.yaml --add tip_payload`` on a recording with a hidden payload
+    (issue 11: it once ended at training nrmse 0.150 against the baseline's 0.025): one of its
+    starts is the parent's optimum with the payload at zero, from which the optimizer only accepts
+    steps that lower the cost, so the winner's training cost is at most the parent's."""
+    import yaml
+
+    from soft_model.tools.identify_cli import main
+    from soft_model.tools.make_bags import simulate_truth, write_bag
+
+    bag = tmp_path / "payload"
+    write_bag(bag, simulate_truth("tip_payload", "train", duration=8.0), "tip_payload", "train")
+    base, add = tmp_path / "base.yaml", tmp_path / "add.yaml"
+    assert main([str(bag), "--out", str(base), "--quiet", "--max-nfev", "4"]) == 0
+    argv = [str(bag), "--model", str(base), "--add", "tip_payload", "--out", str(add), "--quiet"]
+    assert main([*argv, "--max-nfev", "4"]) == 0
+    fb = yaml.safe_load(base.read_text())["fit"]
+    fa = yaml.safe_load(add.read_text())["fit"]
+    assert len(fa["starts_tried"]) >= 3
+    assert fa["starts_tried"][0]["start"].startswith("parent optimum")
+    assert fa["cost"] <= fa["parent_cost"] * (1 + 1e-6)
+    # the parent evaluated on the same data is the baseline's own fit (up to its fitted x0)
+    assert fa["parent_cost"] <= 1.05 * fb["cost"]
+    assert fa["nrmse"] <= 1.02 * fb["nrmse"]
+    assert fa["parameters"]["tip_payload.mass"]["value"] >= 0.0

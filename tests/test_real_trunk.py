@@ -38,9 +38,12 @@ def test_real_trunk_quick(tmp_path: Path) -> None:
     assert sorted(steps[0]["effects"]) == sorted(
         ["gravity", "linear_elasticity", "rayleigh_damping", "pneumatic_actuation"]
     )
-    first = steps[0]["curvature_rms"]["both"]
-    assert 0.0 < first < 5.0  # 1/m: the fitted baseline follows the forced run
-    names = {c["effect"] for c in steps[0]["candidates"]}
+    names = {c["effect"] for c in steps[0]["diagnosis"]["candidates"]}
     assert names == {"sensor_bias", "sensor_misalignment"}
-    # an effect is only added when significant on held-out data; the error must not grow by adding it
-    assert steps[-1]["curvature_rms"]["both"] <= 1.05 * first
+    # the recordings' IMU axes are rotated from where the bellows push (the data's README): the
+    # documented loop must find it and add it, and the held-out error must fall a lot
+    assert len(steps) == 2, "nothing was added: " + json.dumps(steps[0]["diagnosis"]["candidates"])
+    assert "sensor_misalignment" in steps[1]["effects"]
+    first, last = steps[0]["heldout_curvature_rms"], steps[1]["heldout_curvature_rms"]
+    assert last <= 0.5 * first, (first, last)
+    assert steps[1]["training_cost"] <= steps[1]["parent_cost"] * (1 + 1e-6)

@@ -102,7 +102,8 @@ def equation_error(
         if quasi_static:
             # rows where the robot is nearly at rest: the balance of elastic, actuation and gravity
             # forces is then free of the (poorly filtered) inertia terms
-            sc = np.nanstd(np.where(meas, q, np.nan), axis=0)
+            sc = np.ones(q.shape[1])
+            sc[meas] = np.nanstd(q[:, meas], axis=0)  # measured joints only (no all-NaN columns)
             sc = np.where(np.isfinite(sc) & (sc > 0), sc, 1.0)
             speed = np.sqrt(np.mean((qd[:, meas] / sc[meas]) ** 2, axis=1))
             thr = np.quantile(speed[idx], 0.35)

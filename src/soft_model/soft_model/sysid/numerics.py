@@ -5,6 +5,11 @@ The implicit trapezoid is second order: the error of a run at step h is estimate
 doubling, ``e_h ~ (y_h - y_{h/2}) / (1 - 2^-2)`` (Richardson). :func:`choose_rate` doubles the
 rate until the RMS of that estimate is at most ``ratio`` times the measurement noise of each
 measured signal (estimated from the data by :func:`signals.noise_std`), up to ``f_max``.
+
+The noise of a signal is floored at ``NOISE_FLOOR`` (1 %) of its standard deviation: a recording
+filtered before it was stored (the thesis trunk's IMU curvatures, its 1 kHz free oscillation) has a
+second difference near zero, and its true measurement uncertainty (sensor accuracy, axis
+alignment) is not in the data; no model is compared with a signal more finely than that.
 """
 
 from __future__ import annotations
@@ -16,8 +21,11 @@ from typing import Any
 import numpy as np
 
 from .experiment import Experiment
-from .signals import noise_std, smooth_derivative
+from .signals import noise_std, signal_scales, smooth_derivative
 from .simulation import initial_state, measured_output, simulate_states, static_q
+
+NOISE_FLOOR = 0.01
+"""Smallest noise credited to a signal, as a fraction of its standard deviation."""
 
 
 @dataclass(frozen=True)
@@ -102,7 +110,7 @@ def choose_rate(
     names = model.description.joint_names()
     noise = np.full(len(names), np.inf)
     for e in exps:
-        n = noise_std(e.t_q, e.q)
+        n = np.maximum(noise_std(e.t_q, e.q), NOISE_FLOOR * signal_scales(e.q))
         noise = np.where(np.isfinite(n), np.minimum(noise, np.maximum(n, 1e-12)), noise)
     meas = np.isfinite(noise)
     rate = float(f_s)

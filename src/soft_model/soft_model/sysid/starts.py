@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -155,6 +155,68 @@ def reseed_collapsed_bending(model: Any, exps: Sequence[Any]) -> Any:
     return rebuild_params(model, eff)
 
 
+def _misalignment_grid(e: Any) -> Callable[[np.ndarray], list[np.ndarray]]:
+    """Start grid of ``sensor_misalignment``: every link's angle at -150, -120, ..., 180 deg.
+
+    A rotation of the sensor axes far from the pushed direction (the thesis trunk's IMU: ~119 deg)
+    is a minimum a fit started at 0 does not reach; one simulation per grid point finds its basin.
+    """
+
+    def grid(_q: np.ndarray) -> list[np.ndarray]:
+        n = np.asarray(e.theta()).size
+        return [np.full(n, math.radians(a)) for a in range(-150, 181, 30)]
+
+    return grid
+
+
+def _start_grid(name: str, e: Any) -> Callable[[np.ndarray], list[np.ndarray]]:
+    """The start grid of effect ``e``: its own ``start_grid`` (empty: none), or, for
+    ``sensor_misalignment`` without one, the angle grid defined here."""
+    if name == "sensor_misalignment":
+        own = e.start_grid
+
+        def grid(q: np.ndarray) -> list[np.ndarray]:
+            return list(own(q)) or _misalignment_grid(e)(q)
+
+        return grid
+    return e.start_grid
+
+
+def neutral_params(model: Any, name: str, params: Mapping[str, Any] | None) -> dict[str, Any]:
+    """Parameters of effect ``name`` that leave ``model``'s output unchanged ("switched off").
+
+    No payload, zero offsets, no rotation, no asymmetry, no creep force, no friction, the
+    hyper-elastic law at the fitted linear stiffness (a2 = a5 = 0), the shortest lag the bounds
+    allow (0.1 ms). An effect unknown here starts nearly off (:func:`switched_off`).
+    """
+    from soft_model.core.effects import REGISTRY
+
+    base = dict(params) if params is not None else seed_candidate(model, name)
+    if name == "hyperelastic_stiffening":
+        base = seed_candidate(model, name)
+    e = REGISTRY[name].from_params(model.description, base)
+    th = np.asarray(e.theta(), float).copy()
+    names = e.theta_names()
+    lo = np.asarray(e.bounds()[0], float)
+    if name in ("tip_payload", "radial_asymmetry", "sensor_bias", "sensor_misalignment"):
+        th[:] = 0.0
+    elif name == "viscoelastic_creep":
+        th[[i for i, t in enumerate(names) if t.startswith("K")]] = 0.0
+    elif name == "coulomb_friction":
+        th[[i for i, t in enumerate(names) if t.startswith("mu")]] = 0.0
+    elif name == "actuator_lag":
+        th[:] = lo
+    elif name == "hyperelastic_stiffening":
+        a = th.reshape(-1, 6)
+        a[:, 0] -= a[:, 1]
+        a[:, 3] -= a[:, 4]
+        a[:, 1] = a[:, 4] = 0.0
+        th = a.ravel()
+    else:
+        return switched_off(model, name, base)[0]
+    return e.with_theta(np.maximum(th, lo)).to_params()
+
+
 def grid_start(
     model: Any,
     exps: Sequence[Experiment],
@@ -176,7 +238,7 @@ def grid_start(
     q_meas = np.concatenate([e.q for e in exps], axis=0)
     gridded = []
     for n, e in model_effects(model).items():
-        if not e.start_grid(q_meas):
+        if not _start_grid(n, e)(q_meas):
             continue
         tn = e.theta_names()
         lin = np.asarray(e.linear_mask(), bool)
@@ -203,17 +265,19 @@ def grid_start(
         e = model_effects(best)[n]
         th_now = np.asarray(e.theta(), float)
         cand: list[tuple[float, Any]] = []
-        for th in e.start_grid(q_meas):
+        for th in _start_grid(n, e)(q_meas):
             th = np.where(free_e, np.asarray(th, float), th_now)
             try:
                 m = rebuild(best, {**model_effects(best), n: e.with_theta(th)})
-                m_ee, ee = equation_error(m, exps, sim_q, free=free_names)
-                c, _ = cost_of(m_ee)
+                if getattr(e, "kind", "dynamics") != "measurement":
+                    # a measurement effect does not enter the equation of motion
+                    m, _ee = equation_error(m, exps, sim_q, free=free_names)
+                c, _ = cost_of(m)
             except (ValueError, FloatingPointError, np.linalg.LinAlgError):
                 continue
             info["points"] += 1
             if np.isfinite(c):
-                cand.append((c, m_ee))
+                cand.append((c, m))
         if not cand:
             continue
         c_g, m_g = min(cand, key=lambda x: x[0])

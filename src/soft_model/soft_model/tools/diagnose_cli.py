@@ -168,6 +168,7 @@ def run(
     from soft_model.core.model import build_model
     from soft_model.sysid.analysis import analyze
     from soft_model.sysid.models import coarse_model
+    from soft_model.sysid.numerics import choose_rate
     from soft_model.sysid.ranking import RankSettings, rank_candidates
     from soft_model.sysid.simulation import signal_sets
     from soft_model.tools.identify_cli import load_experiments
@@ -187,7 +188,10 @@ def run(
     models_out = []
     for k, (p, mf) in enumerate(zip(model_paths, mfs, strict=True)):
         model = coarse_model(mf.build(), 6)
-        sets = signal_sets(model, exps, f_s=f_s)
+        # numerics below the noise before physics is blamed: the rate at which the model's own
+        # discretisation error is a fraction of every signal's measurement noise
+        rate = choose_rate(model, exps, f_s)
+        sets = signal_sets(model, exps, f_s=rate.f_s)
         analysis = analyze(sets)
         cands, info, ranking = None, None, None
         after_sets: dict[str, Any] = {}
@@ -197,7 +201,7 @@ def run(
                     model,
                     exps,
                     candidates,
-                    RankSettings(n_workers=workers, f_s=f_s),
+                    RankSettings(n_workers=workers, f_s=rate.f_s),
                     progress=progress or (lambda m, f: None),
                 )
                 cands, info = ranking.candidates, ranking_info(ranking)
@@ -208,12 +212,12 @@ def run(
             if after and best is not None and best.params:
                 m_after = coarse_model(build_model(desc, best.params), 6)
                 after_sets[f"+ {best.effect} (fitted on the training part)"] = signal_sets(
-                    m_after, exps, f_s=f_s
+                    m_after, exps, f_s=rate.f_s
                 )
         fitted = _best_fitted(desc, model, cands, ranking)
         res_block = None
         if residual:
-            res_block = residual_block(fitted, exps, f_s, progress)
+            res_block = residual_block(fitted, exps, rate.f_s, progress)
         models_out.append(
             {
                 "name": Path(p).name,
@@ -224,7 +228,11 @@ def run(
                 "rank_info": info,
                 "after": after_sets,
                 "residual": res_block,
-                "json": model_json(model, analysis, cands, info, Path(p).name, res_block),
+                "rate": rate,
+                "json": {
+                    **model_json(model, analysis, cands, info, Path(p).name, res_block),
+                    "integrator": rate.to_json(),
+                },
             }
         )
     top = dict(models_out[0]["json"])
@@ -240,6 +248,8 @@ def print_summary(result: dict[str, Any]) -> None:
         j = m["json"]
         met = j["metrics"]
         print(f"== {m['name']}: {', '.join(j['model_effects'])}")
+        if m.get("rate") is not None:
+            print(f"   {m['rate'].text()}")
         tip = (
             ""
             if met["tip_rms_mm"] is None
@@ -313,7 +323,7 @@ def print_residual(res: Any, model_path: str) -> None:
     if res.terms:
         print(
             f"   -> try: soft-identify BAGS --model {model_path} "
-            f"--add-term \"{res.terms[0].label}\" --out NEW.yaml"
+            f'--add-term "{res.terms[0].label}" --out NEW.yaml'
         )
     else:
         print("   -> no term of the vocabulary lowers the held-out error")
@@ -330,7 +340,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--no-residual", action="store_true", help="skip the residual analysis")
     ap.add_argument("--candidates", help="comma-separated candidate effects (default: all the model lacks)")
     ap.add_argument("--workers", type=int, default=2, help="processes for the candidate fits (default 2)")
-    ap.add_argument("--f-s", type=float, default=100.0, help="integrator rate [Hz] (default 100)")
+    ap.add_argument(
+        "--f-s",
+        type=float,
+        default=100.0,
+        help="lowest integrator rate [Hz] (default 100; raised until its error is below the noise)",
+    )
     ap.add_argument("--description", help="robot description YAML when the bags have none")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     ap.add_argument("--scheduler", metavar="ADDRESS", help="run the candidate fits on this Dask scheduler")
