@@ -424,16 +424,22 @@ def _refit_baseline(model: Any, train: list[Experiment], settings: RankSettings,
 
 
 def _prefit_rate(base: Any, train: list[Experiment], settings: RankSettings) -> tuple[RankSettings, str]:
-    """The coarse pre-fit rate only where it hardly changes the baseline's training residuals."""
+    """The coarsest pre-fit rate (``pre_f_s``, then doubling below ``f_s``) that hardly changes the
+    baseline's training residuals; the full rate if none does."""
     if not (settings.pre_f_s and settings.pre_f_s < settings.f_s):
         return settings, "full rate"
-    r_c = fit_residuals(base.model, train, FitSettings(f_s=settings.pre_f_s, out_hz=settings.out_hz), base.x0)
     c_f = float(np.sum(base.residuals**2))
-    dc = abs(float(np.sum(r_c**2)) - c_f) / max(c_f, 1e-300)
-    if dc <= settings.pre_tol:
-        return settings, f"{settings.pre_f_s:g} Hz (baseline training cost {100 * dc:.1f}% off the full rate)"
+    rate, dc = settings.pre_f_s, float("inf")
+    while rate < settings.f_s:
+        r_c = fit_residuals(base.model, train, FitSettings(f_s=rate, out_hz=settings.out_hz), base.x0)
+        dc = abs(float(np.sum(r_c**2)) - c_f) / max(c_f, 1e-300)
+        if dc <= settings.pre_tol:
+            return replace(settings, pre_f_s=rate), (
+                f"{rate:g} Hz (baseline training cost {100 * dc:.1f}% off the full rate {settings.f_s:g} Hz)"
+            )
+        rate *= 2
     return replace(settings, pre_f_s=None), (
-        f"full rate ({settings.pre_f_s:g} Hz: baseline training cost {100 * dc:.0f}% off)"
+        f"full rate {settings.f_s:g} Hz (at {rate / 2:g} Hz the baseline training cost {100 * dc:.0f}% off)"
     )
 
 
