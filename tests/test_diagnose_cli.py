@@ -122,6 +122,7 @@ def test_missing_topic(small: dict[str, Path]) -> None:
     _one_line_fail(r, "joint_states")
 
 
+@pytest.mark.timeout(900)
 def test_unreadable_and_truncated_bag(small: dict[str, Path]) -> None:
     junk = small["dir"] / "junk.mcap"
     junk.write_bytes(b"this is not a bag" * 10)
