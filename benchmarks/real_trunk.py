@@ -56,6 +56,10 @@ def _run(main: Any, argv: list[str], log: list[str]) -> str:
     return out
 
 
+REUSE = False
+"""``--reuse``: a step whose model file (or diagnosis JSON) is already in ``--out`` is read, not rerun."""
+
+
 def identify(out: Path, step: int, model: Path | None, add: str | None, log: list[str]) -> dict[str, Any]:
     """``soft-identify FORCED OSC --hold-out 0.4 [--model M --add E] --out stepN.yaml``; its figures."""
     from soft_model.tools.identify_cli import main
@@ -65,7 +69,8 @@ def identify(out: Path, step: int, model: Path | None, add: str | None, log: lis
     if model is not None:
         argv += ["--model", str(model), "--add", str(add)]
     t0 = time.perf_counter()
-    _run(main, argv, log)
+    if not (REUSE and path.exists()):
+        _run(main, argv, log)
     fit = yaml.safe_load(path.read_text())["fit"]
     held = fit["heldout"][f"{FORCED.name}[test]"]
     return {
@@ -95,7 +100,8 @@ def diagnose(out: Path, step: int, model: Path, candidates: str | None, log: lis
     if candidates:
         argv += ["--candidates", candidates]
     t0 = time.perf_counter()
-    _run(main, argv, log)
+    if not (REUSE and js.exists()):
+        _run(main, argv, log)
     j = json.loads(js.read_text())
     return {
         "command": "soft-diagnose " + " ".join(a.replace(str(DATA), "$DATA") for a in argv),
@@ -153,7 +159,10 @@ def main() -> int:
     ap.add_argument("--steps", type=int, default=4, help="effects to add at most")
     ap.add_argument("--quick", action="store_true", help="CI: two candidates, one step")
     ap.add_argument("--out", default=str(HERE / "results"))
+    ap.add_argument("--reuse", action="store_true", help="read the steps already in --out instead of rerunning")
     args = ap.parse_args()
+    global REUSE
+    REUSE = args.reuse
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     name = "real_trunk_quick" if args.quick else "real_trunk"

@@ -332,15 +332,36 @@ def identify_below_noise(
 ) -> RatedFit:
     """What ``soft-identify`` runs: :func:`identify` at the lowest rate (from ``settings.f_s``
     doubling) whose discretisation error is at most ``ratio`` x the measurement noise of every
-    signal (:func:`numerics.choose_rate`) for the start; checked again on the fitted model, and
-    every start fitted again at the finer rate if the fitted model needs one."""
+    signal (:func:`numerics.choose_rate`).
+
+    With a parent (a fitted model), the rate is chosen for the parent, checked again on the fitted
+    extension, and every start is fitted again at the finer rate if the extension needs one (so
+    that the comparison with the parent stays fair). Without one (a fit from start values, whose
+    dynamics may be far from the robot's), the fit runs at ``settings.f_s`` first; the fitted
+    model's rate is then checked and, if finer, the fit is repeated from its result there.
+    """
     settings = settings or FitSettings()
-    rate = choose_rate(parent if added else model, exps, settings.f_s, ratio)
-    ms = identify(model, exps, replace(settings, f_s=rate.f_s), added, parent, n_workers, progress)
-    check = choose_rate(ms.result.model, exps, rate.f_s, ratio)
-    if check.f_s > rate.f_s:
-        ms = identify(model, exps, replace(settings, f_s=check.f_s), added, parent, n_workers, progress)
-        check = choose_rate(ms.result.model, exps, check.f_s, ratio)
+    if added:
+        rate = choose_rate(parent, exps, settings.f_s, ratio)
+        ms = identify(model, exps, replace(settings, f_s=rate.f_s), added, parent, n_workers, progress)
+        check = choose_rate(ms.result.model, exps, rate.f_s, ratio)
+        if check.f_s > rate.f_s:
+            ms = identify(model, exps, replace(settings, f_s=check.f_s), added, parent, n_workers, progress)
+            check = choose_rate(ms.result.model, exps, check.f_s, ratio)
+    else:
+        ms = identify(model, exps, settings, (), None, n_workers, progress)
+        check = choose_rate(ms.result.model, exps, settings.f_s, ratio)
+        if check.f_s > settings.f_s:
+            coarse = ms
+            ms = identify(
+                ms.result.model, exps, replace(settings, f_s=check.f_s), (), None, n_workers, progress
+            )
+            ms.tried = [replace(t, label=f"{t.label} at {settings.f_s:g} Hz") for t in coarse.tried] + [
+                replace(t, label=f"{t.label} (the {settings.f_s:g} Hz fit) at {check.f_s:g} Hz")
+                for t in ms.tried
+            ]
+            ms.start = f"{ms.start} (the {settings.f_s:g} Hz fit) at {check.f_s:g} Hz"
+            check = choose_rate(ms.result.model, exps, check.f_s, ratio)
     if not check.met:
         ms.warnings.append(check.text())
         ms.result.warnings.append(check.text())
