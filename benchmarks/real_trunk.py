@@ -159,7 +159,7 @@ def main() -> int:
     ap.add_argument("--steps", type=int, default=4, help="effects to add at most")
     ap.add_argument("--quick", action="store_true", help="CI: two candidates, one step")
     ap.add_argument("--out", default=str(HERE / "results"))
-    ap.add_argument("--reuse", action="store_true", help="read the steps already in --out instead of rerunning")
+    ap.add_argument("--reuse", action="store_true", help="read the steps in --out instead of rerunning")
     args = ap.parse_args()
     global REUSE
     REUSE = args.reuse
