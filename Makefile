@@ -52,6 +52,11 @@ $(STAMP): requirements.txt $(foreach p,$(PKGS),src/$(p)/setup.py src/$(p)/setup.
 	@touch $@
 
 setup: $(STAMP)
+	@# headless Chromium (Debian package) for the report's browser test in tests/test_residual.py
+	@command -v chromium >/dev/null 2>&1 || { \
+		if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+			apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y chromium; \
+		else echo ">>> chromium missing and not root: the report's browser test skips (apt-get install chromium)"; fi; }
 
 lint: setup
 	ruff check .

@@ -273,36 +273,122 @@ def test_add_term_outside_the_vocabulary_is_one_line(tmp_path: Path) -> None:
     )
 
 
-@pytest.mark.timeout(300)
-def test_diagnose_json_has_the_residual_block(tmp_path: Path) -> None:
-    """soft-diagnose on the control pair with the true baseline: the block of CONTRACT section 6."""
-    import json
-
+@pytest.fixture(scope="module")
+def diagnosed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """soft-diagnose on the creep pair with two models: the true baseline (creep hidden) and the true
+    model (baseline + creep), without the ranking: JSON and report."""
     import yaml
 
-    from soft_model.tools.make_bags import BASELINE_PARAMS, sim_description
+    from soft_model.tools.make_bags import BASELINE_PARAMS, sim_description, true_effects
 
-    model = tmp_path / "base.yaml"
-    model.write_text(yaml.safe_dump({"robot": sim_description("none").to_dict(), "effects": BASELINE_PARAMS}))
-    out = tmp_path / "d.json"
-    bags = [str(BAGS / "none_train"), str(BAGS / "none_val")]
+    d = tmp_path_factory.mktemp("diag")
+    robot = sim_description("viscoelastic_creep").to_dict()
+    (d / "base.yaml").write_text(yaml.safe_dump({"robot": robot, "effects": BASELINE_PARAMS}))
+    (d / "creep.yaml").write_text(
+        yaml.safe_dump({"robot": robot, "effects": true_effects("viscoelastic_creep")})
+    )
+    bags = [str(BAGS / "viscoelastic_creep_train"), str(BAGS / "viscoelastic_creep_val")]
+    args = ["--model", str(d / "base.yaml"), "--model", str(d / "creep.yaml"), "--no-rank", "--quiet"]
     r = _cli(
-        "soft_model.tools.diagnose_cli",
-        *bags,
-        "--model",
-        str(model),
-        "--no-rank",
-        "--json",
-        str(out),
-        "--quiet",
+        "soft_model.tools.diagnose_cli", *bags, *args, "--json", str(d / "d.json"), "--report", str(d / "rep")
     )
     assert r.returncode == 0, r.stderr
-    res = json.loads(out.read_text())["residual"]
+    (d / "stdout.txt").write_text(r.stdout)
+    return {"dir": d, "json": d / "d.json", "html": d / "rep" / "index.html"}
+
+
+def test_diagnose_json_has_the_residual_block(diagnosed: dict[str, Path]) -> None:
+    """The block of CONTRACT section 6: creep hidden -> not explained, the true model -> explained."""
+    import json
+
+    j = json.loads(diagnosed["json"].read_text())
+    res = j["residual"]
     assert set(res["noise_rms"]) == {"link1_elongation", "link1_curvature_x", "link1_curvature_y"}
-    assert res["explained"] is True
+    assert res["explained"] is False and res["terms"]
     for t in res["terms"]:
         assert {"joint", "term", "error_reduction"} <= set(t) and isinstance(t["error_reduction"], float)
-    assert "explained" in r.stdout
+    assert [m["residual"]["explained"] for m in j["models"]] == [False, True]
+    out = (diagnosed["dir"] / "stdout.txt").read_text()
+    assert "STRUCTURE LEFT" in out and "--add-term" in out
+
+
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+)
+
+
+def test_report_in_a_real_browser(diagnosed: dict[str, Path], tmp_path: Path) -> None:
+    """Headless Debian Chromium loads the one-file report offline: no console error, every plotly
+    figure rendered (its SVG in the DOM after the scripts ran), the sections present; a screenshot
+    is written (benchmarks/results/report_screenshot.png is the one to look at)."""
+    import re
+    import shutil
+    import subprocess
+
+    exe = shutil.which("chromium")
+    if exe is None:
+        pytest.skip("chromium not installed: `make setup` installs it as root (apt-get install chromium)")
+    page = diagnosed["html"]
+    text = page.read_text()
+    # self-contained: outside the inlined plotly.js (the page's first script) no external source
+    head, rest = text.split("<script type='text/javascript'>", 1)
+    ours = head + rest.split("</script>", 1)[1]
+    assert not re.search(r"""(src|href)=["']?(https?:)?//""", ours)
+    n_divs = len(re.findall(r'<div id="m\d_[a-z0-9]+" class="plotly-graph-div"', text))
+    assert n_divs >= 6
+    # offline: every host name fails to resolve, so a fetch would show as a console error
+    offline = "--host-resolver-rules=MAP * ~NOTFOUND"
+    common = [
+        exe,
+        *CHROMIUM_FLAGS,
+        offline,
+        "--enable-logging=stderr",
+        "--v=0",
+        "--virtual-time-budget=20000",
+    ]
+    dom = subprocess.run(
+        [*common, f"--user-data-dir={tmp_path / 'p1'}", "--dump-dom", page.as_uri()],
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
+    assert dom.returncode == 0, dom.stderr[-2000:]
+    console = [ln for ln in dom.stderr.splitlines() if "CONSOLE" in ln or "Uncaught" in ln]
+    assert not [ln for ln in console if re.search(r"error|uncaught", ln, re.I)], console
+    assert dom.stdout.count('class="main-svg"') >= n_divs  # plotly drew every figure
+    for section in (
+        "Summary",
+        "Measured vs simulated",
+        "Where it fails",
+        "Error against each regime",
+        "What is left: the residual and its form",
+        "zoomTo(",
+    ):
+        assert section in dom.stdout, section
+    shot = tmp_path / "shot.png"
+    r = subprocess.run(
+        [
+            *common,
+            f"--user-data-dir={tmp_path / 'p2'}",
+            "--window-size=1400,4200",
+            f"--screenshot={shot}",
+            page.as_uri(),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
+    assert r.returncode == 0 and shot.exists(), r.stderr[-2000:]
+    from PIL import Image
+
+    px = np.asarray(Image.open(shot).convert("L"), dtype=float)
+    assert px.shape[0] >= 4000 and px.std() > 10.0  # not a blank page
 
 
 def test_new_effect_skeleton_imports_registers_and_runs(
