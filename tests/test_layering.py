@@ -59,7 +59,8 @@ CORE = [m for pkg in PACKAGES for m in _modules(pkg, "core")]
 TOOLS = [m for pkg in PACKAGES for m in _modules(pkg, "tools")]
 SYSID = list(_modules("soft_model", "sysid"))
 BAGS = list(_modules("soft_model", "bags"))  # every tool's bag I/O: no rclpy either
-IMPORTABLE = [name for name, _ in CORE + TOOLS + SYSID + BAGS] + ["soft_model.conversions"]
+FEM = list(_modules("soft_model", "fem"))  # gmsh / scikit-fem layer between core and tools
+IMPORTABLE = [name for name, _ in CORE + TOOLS + SYSID + BAGS + FEM] + ["soft_model.conversions"]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -176,7 +177,7 @@ def _forbidden_import(name: str) -> str | None:
         return "ROS package"
     if top in FORBIDDEN_MODULES:
         return "file I/O / bag library"
-    if top in PACKAGES and len(parts) > 1 and parts[1] in ("ros", "tools", "conversions", "sysid"):
+    if top in PACKAGES and len(parts) > 1 and parts[1] in ("ros", "tools", "conversions", "sysid", "fem"):
         return f"core must not import {parts[1]}"
     return None
 
@@ -344,3 +345,44 @@ def test_static_checker_catches_violations(tmp_path: Path) -> None:
         "import math\nimport numpy as np\nfrom .description import X\ndef f(q):\n    return np.sin(q)\n"
     )
     assert _violations("soft_model.core.good", good) == []
+
+
+# --------------------------------------------------------------------------------------------------
+# 3. the fem layer (gmsh, scikit-fem): core never imports it (rule 2 above), it never imports ros
+# --------------------------------------------------------------------------------------------------
+def _imports_of(path: Path, module: str) -> list[tuple[int, str]]:
+    """(line, absolute module name) of every import in a module."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    pkg = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [(node.lineno, a.name) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            target = node.module or ""
+            if node.level:
+                base = pkg.split(".")
+                base = base[: len(base) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            out += [(node.lineno, target)] + [(node.lineno, f"{target}.{a.name}") for a in node.names]
+    return out
+
+
+@pytest.mark.parametrize(("module", "path"), FEM, ids=[m for m, _ in FEM])
+def test_fem_never_imports_ros(module: str, path: Path) -> None:
+    bad = [
+        f"{path.name}:{line}: {name}"
+        for line, name in _imports_of(path, module)
+        if is_blocked(name) or name.split(".")[:2] in (["soft_model", "ros"], ["soft_model", "tools"])
+    ]
+    assert not bad, "fem imports ros/tools/ROS packages:\n" + "\n".join(bad)
+
+
+def test_core_never_imports_fem() -> None:
+    bad = [
+        f"{path.name}:{line}: {name}"
+        for module, path in CORE
+        for line, name in _imports_of(path, module)
+        if name.split(".")[:2] == ["soft_model", "fem"] or name.partition(".")[0] in ("gmsh", "skfem")
+    ]
+    assert not bad, "core imports the fem layer or its libraries:\n" + "\n".join(bad)

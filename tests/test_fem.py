@@ -1,0 +1,131 @@
+"""Verification of the finite-element characterization (soft_model.fem, CONTRACT section 7).
+
+Expected values come from beam theory (straight chambers, Poisson 0, small strain), from the work
+of the pressure (energy balance), from exact PCC poses (eq. 3.44 inverse) and from laws with known
+parameters (fit). Coarse meshes keep this module's CI time small.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from soft_model.fem.geometry import BodyGeometry, LoadSweeps, Material, MeshSettings, Problem
+from soft_model.fem.mesh import build_mesh
+from soft_model.fem.recovery import end_cap_pose, pcc_configuration, pcc_pose
+from soft_model.fem.solve import Solver, chamber_volumes, discretize, load_path, strain_energy
+
+BEAM = BodyGeometry(
+    length=0.08,
+    outer_radius=0.015,
+    chambers=3,
+    chamber_radius=0.004,
+    chamber_offset=0.008,
+    cap_thickness=0.004,
+)
+BEAM_P = 100.0  # Pa: strains of 1e-5, the small-strain limit
+
+
+def _tet_volume(points: np.ndarray, tets: np.ndarray) -> float:
+    X = points[:, tets]
+    a, b, c = X[:, 1] - X[:, 0], X[:, 2] - X[:, 0], X[:, 3] - X[:, 0]
+    return float(np.abs(np.einsum("ij,ij->j", a, np.cross(b, c, axis=0))).sum() / 6.0)
+
+
+@pytest.fixture(scope="module")
+def beam_solver() -> Solver:
+    body = build_mesh(BEAM, MeshSettings(size=0.006, order=2))
+    return Solver(discretize(body, 2), Material(youngs_modulus=1.0e6, poisson_ratio=0.0))
+
+
+@pytest.fixture(scope="module")
+def beam_solutions(beam_solver: Solver) -> list[np.ndarray]:
+    """All chambers at BEAM_P, then chamber 1 alone (the CLI's load path code)."""
+    return load_path(beam_solver, [[BEAM_P] * 3, [BEAM_P, 0.0, 0.0]])
+
+
+def test_straight_chambers_match_beam_theory(beam_solver: Solver, beam_solutions: list[np.ndarray]) -> None:
+    """Poisson 0, 100 Pa: axial strain n p A_c/(E A_s) and bending angle p A_c r_b L_c/(E I), 10 %.
+
+    Beam theory on the meshed cross-section: A_c from the meshed chamber volume, A_s and I from the
+    meshed solid (the polygonal holes and outer wall of a coarse mesh have less area than circles).
+    The caps neither stretch nor bend (the chamber pressure is self-equilibrated there), so the
+    strained length is the chamber length L_c.
+    """
+    g, disc = BEAM, beam_solver.disc
+    body = disc.mesh
+    E, p, n = 1.0e6, BEAM_P, 3
+    Lc = g.chamber_length
+    Ac = float(chamber_volumes(beam_solver, np.zeros(disc.n_dofs)).mean()) / Lc
+    A_out = (_tet_volume(body.points, body.tets) + n * Ac * Lc) / g.length
+    As = A_out - n * Ac
+    R2, r2 = A_out / math.pi, Ac / math.pi
+    inertia = math.pi * R2 * R2 / 4.0 - n * (math.pi * r2 * r2 / 4.0 + Ac * g.chamber_offset**2 / 2.0)
+    u_all, u_one = beam_solutions
+    top = np.unique(body.mesh.facets[:, body.top_facets])
+    ref = body.points[:, top]
+    strain = float(disc.vertex_displacements(u_all)[2, top].mean()) / Lc
+    expected_strain = n * p * Ac / (E * As)
+    assert strain == pytest.approx(expected_strain, rel=0.10)
+    gl = end_cap_pose(ref, disc.vertex_displacements(u_one)[:, top], g.length)
+    angle = float(np.arccos(np.clip((np.trace(gl[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)))
+    expected_angle = p * Ac * g.chamber_offset * Lc / (E * inertia)
+    assert angle == pytest.approx(expected_angle, rel=0.10)
+    # chamber 1 sits at +x: it bends the tip towards -x (CONTRACT section 1)
+    assert gl[0, 3] < 0.0
+
+
+def test_energy_equals_work_of_pressure(beam_solver: Solver, beam_solutions: list[np.ndarray]) -> None:
+    """Small strain (Clapeyron): stored energy = 1/2 p dV of the loaded chamber, to 1 %.
+
+    The strain energy is integrated from the stress field, the volume change from the deformed
+    chamber walls: two different functionals of the discrete solution.
+    """
+    u_one = beam_solutions[1]
+    dv = chamber_volumes(beam_solver, u_one) - chamber_volumes(beam_solver, np.zeros_like(u_one))
+    work = 0.5 * BEAM_P * dv[0]
+    assert dv[0] > 0.0 and abs(dv[1]) < 0.2 * dv[0]
+    assert strain_energy(beam_solver, u_one) == pytest.approx(work, rel=0.01)
+
+
+def test_eq_3_44_recovers_exact_pcc_poses() -> None:
+    """The inverse kinematics of eq. 3.44 returns q for the exact PCC pose g(L, q)."""
+    L = 0.0644
+    for q in ([0.0, 0.0, 0.0], [0.02, 5.0, 0.0], [-0.01, -3.0, 8.0], [0.05, 20.0, -15.0]):
+        fit = pcc_configuration(pcc_pose(np.array(q), L), L)
+        assert np.allclose(fit.q, q, atol=1e-7), (q, fit.q)
+        assert fit.residual < 1e-9
+        assert fit.beta == pytest.approx(math.hypot(q[1], q[2]) * L * (1 + q[0]), abs=1e-8)
+
+
+@pytest.mark.parametrize(
+    ("section", "key", "value", "needle"),
+    [
+        ("geometry", "chamber_radius", 0.009, "cut the outer wall"),
+        ("geometry", "cap_thickness", 0.04, "caps thicker than the body"),
+        ("geometry", "chamber_offset", 0.004, "cut each other"),
+        ("material", "poisson_ratio", 0.5, "in [0, 0.49]"),
+        ("material", "youngs_modulus", -1.0, "in [1e3, 1e12] Pa"),
+        ("material", "model", "mooney", "expected one of"),
+    ],
+)
+def test_bad_input_is_one_line(section: str, key: str, value: object, needle: str) -> None:
+    """One line naming the key, the value and the limit."""
+    data = {
+        "geometry": {
+            "length": 0.0644, "outer_radius": 0.02, "chambers": 3, "chamber_radius": 0.005,
+            "chamber_offset": 0.012, "cap_thickness": 0.004,
+        },
+        "material": {"model": "saint_venant_kirchhoff", "youngs_modulus": 8.0e7, "poisson_ratio": 0.4},
+    }  # fmt: skip
+    data[section][key] = value
+    with pytest.raises(ValueError) as err:
+        Problem.from_mapping(data)
+    msg = str(err.value)
+    assert "\n" not in msg and f"{section}.{key}" in msg and repr(value) in msg and needle in msg, msg
+
+
+def test_load_sweeps_count() -> None:
+    assert LoadSweeps().n_cases >= 40
