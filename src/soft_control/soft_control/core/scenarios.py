@@ -5,16 +5,10 @@ Robot: ``trunk_description()`` (one link, L = 64.4 mm, 17.3 g, hanging down), ti
 Example 3.4: R = diag(0.01, 1.05e-5, 1.05e-5)), ``pneumatic_actuation`` (geometric gains of
 CONTRACT sec. 3), ``tip_payload`` (0.1 kg), optionally ``radial_asymmetry`` (gain 1, eq. 3.47).
 
-Stiffness parameters from the seed's Table 3.1, converted (see docs/control.md):
-
-* alpha_1, alpha_2 = 2.23e3, 1.74e3 are read as N mm (SOROTOKI works in mm) and divided by
-  1e3 -> 2.23 J, 1.74 J; read as J they would need ~2 MPa to reach eps = 0.02 and make the
-  seed's gain K_p = 5 on eps negligible. alpha_3 = -455 (dimensionless, kept).
-* alpha_4 = 1.31e-3, alpha_5 = 1.23e-2 as printed give k_b(0) = alpha_4 - alpha_5 < 0, against
-  the seed's own condition alpha_4 > alpha_5 (Assumption 3.4). We take them swapped:
-  alpha_4 = 1.23e-2 N m/rad, alpha_5 = 1.31e-3 N m/rad (k_b from 0.0110 to 0.0123 N m/rad),
-  consistent in magnitude with the seed's K_p = 5e-5 N m^3 on the curvatures
-  (k_b L^2 = 5.1e-5 N m^3). alpha_6 = -0.229 1/rad (kept).
+Stiffness parameters: the seed's Table 3.1 in the repository's one reading,
+:data:`soft_model.core.seed_tables.TABLE_3_1_ALPHA` (alpha_1, alpha_2 read as N mm -> 2.23 J,
+1.74 J; alpha_4 and alpha_5 swapped because the printed values give k_b(0) = a4 - a5 < 0; the
+module's docstring has the printed values and the reasons). The Table 3.2 arm uses the same reading.
 
 Reference eq. 3.61 with kappa in 1/m: |kappa| = 30 1/m gives beta = 1.93 rad (111 deg) for
 L = 64.4 mm, reachable with about +-30 kPa (checked in the run, see ``u`` in the results).
@@ -45,11 +39,12 @@ from soft_control.core.pbac import CompositeSettings, PBACGains, PressureLimits
 from soft_control.core.reference import Circle361
 from soft_model.core.description import RobotDescription, trunk_description
 from soft_model.core.model import SoftModel, build_model
+from soft_model.core.seed_tables import TABLE_3_1_ALPHA, TABLE_3_1_ALPHA_PRINTED
 
-ALPHA_TABLE_3_1 = (2.23e3, 1.74e3, -4.55e2, 1.31e-3, 1.23e-2, -2.29e-1)
+ALPHA_TABLE_3_1 = TABLE_3_1_ALPHA_PRINTED
 """Table 3.1 as printed (units of the seed)."""
-ALPHA_SI = (2.23, 1.74, -455.0, 1.23e-2, 1.31e-3, -0.229)
-"""Table 3.1 converted: (a1 [J], a2 [J], a3 [-], a4 [N m/rad], a5 [N m/rad], a6 [1/rad])."""
+ALPHA_SI = TABLE_3_1_ALPHA
+"""Table 3.1 as read (``soft_model.core.seed_tables``): (a1, a2 [J], a3, a4, a5 [N m/rad], a6 [1/rad])."""
 PAYLOAD_KG = 0.1
 INITIAL_RATIO = (0.75, 0.75, 0.45, 0.45, 0.65)
 """Initial estimates / truth for (alpha1, alpha2, alpha4, alpha5, m_delta) (eq. 3.60)."""

@@ -145,6 +145,26 @@ def save_description(path: PathLike, desc: RobotDescription) -> None:
     Path(path).write_text(description_to_yaml(desc), encoding="utf-8")
 
 
+def _alpha_from_table(desc: RobotDescription, name: str, params: Mapping[str, Any]) -> dict[str, Any]:
+    """``alpha_from: {table: table_3_1, bending: [a4, a5]}`` -> ``alpha`` (one row per link) from the one
+    reading of the seed's Table 3.1 (``soft_model.core.seed_tables``)."""
+    from ..core.seed_tables import table_3_1_alpha
+
+    src = params["alpha_from"]
+    if name != "hyperelastic_stiffening" or not isinstance(src, Mapping) or src.get("table") != "table_3_1":
+        raise ValueError(f"effects.{name}.alpha_from: got {src!r}, expected "
+                         "{table: table_3_1, bending: [a4, a5]} under hyperelastic_stiffening")
+    if "alpha" in params:
+        raise ValueError(f"effects.{name}: got both alpha and alpha_from, expected one of them")
+    try:
+        row = table_3_1_alpha(src.get("bending"))
+    except ValueError as exc:
+        raise ValueError(f"effects.{name}.alpha_from.{exc}") from None
+    out = {k: v for k, v in params.items() if k != "alpha_from"}
+    out["alpha"] = [list(row) for _ in range(desc.n_links)]
+    return out
+
+
 def validate_effects(desc: RobotDescription, effects: Any) -> dict[str, dict[str, Any]]:
     """Check names and parameters of an effects mapping; returns the normalized parameters.
 
@@ -163,6 +183,8 @@ def validate_effects(desc: RobotDescription, effects: Any) -> dict[str, dict[str
             )
         if params is not None and not isinstance(params, Mapping):
             raise ValueError(f"effects.{name}: got {params!r}, expected a mapping of parameters")
+        if params is not None and "alpha_from" in params:
+            params = _alpha_from_table(desc, name, params)
         try:
             eff = REGISTRY[name].from_params(desc, {} if params is None else params)
         except ValueError as exc:
