@@ -172,7 +172,11 @@ def test_stack_information_grows_during_transient(composite_run) -> None:
     assert sc.composite is not None and law.composite_on
     i = [info[t] for t in sorted(info)]
     assert i[0] < 1e-2 * i[-1] and i[1] < i[2] <= i[3] * (1 + 1e-12), info
-    assert i[-1] > 50.0  # Pa per relative parameter
+    # enough information to identify all five: the stack's own least-squares solution R^-1 r (the
+    # point the composite term pulls to) is the truth up to the finite-difference acceleration bias
+    # (documented at -0.8 % on alpha5), not a copied sigma_min bound
+    theta_ls = np.linalg.solve(law.stack.R, law.stack.r)
+    np.testing.assert_allclose(theta_ls / sc.theta_true, 1.0, atol=0.02)
     assert len(law.stack) == law.stack.size
     assert min(law.stack.times) < 1.0  # points of the first second are still in the stack
 
