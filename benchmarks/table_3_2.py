@@ -3,21 +3,30 @@
 Set-up (seed Example 3.6, ``config/models/arm6_table32.yaml``): six links of 25 mm and 50 g
 (L = 0.15 m) hanging down from rest (q = 0), 125 kPa cos(pi t) on bellow 1 of link 1 and zero
 elsewhere (eq. 3.58), T = 10 s, implicit trapezoid (``soft_model.core.integrate.simulate``) at
-f_s with N_s spatial steps (``SpatialSettings(N_s, scheme)``), tip positions from the scheme's own
-sweep (exact for magnus4). The error of a cell is eq. 3.59:
-the mean tip distance to a fine reference over the samples of the cell's own time grid in the
-last period [T - 1, T] (T_c = 1 s, Remark 3.7), in % of L. The reference is the seed's: the
-same trapezoid at f_s = 500 Hz and N_s = 500 (``--ref``), optionally checked against a finer
-one (``--ref-check``). CPU time is the process time of ``simulate`` (numba compiled beforehand).
+f_s with N_s spatial steps (``SpatialSettings(N_s, scheme)``, ``--scheme rk2`` the seed's
+explicit second-order MDE sweep, ``magnus4`` ours), tip positions from the scheme's own sweep.
+The error of a cell is eq. 3.59: the mean tip distance to a reference over the samples of the
+cell's own time grid in the last period [T - 1, T] (T_c = 1 s, Remark 3.7), in % of L.
+
+Reference (``--ref``): by default ``dop853``, ONE reference that is neither scheme under test:
+scipy's DOP853 (8th-order explicit Runge-Kutta, adaptive, rtol 1e-10, atol 1e-12) on the
+magnus4 sweep at N_s = 60 (``--ref-ns``; magnus4 is N_s-converged there, see the magnus4
+self-convergence table), the same model and input samples; it is computed once
+and cached in ``benchmarks/results/table_3_2_reference.json`` (reused when its settings match),
+so both schemes' tables are measured against the same trajectory. ``--ref NsxFs`` instead uses
+the seed's own choice, the scheme under test at (N_s, f_s), e.g. ``500x500`` (self-convergence).
+CPU time is the process time of ``simulate`` (numba compiled beforehand).
 
 Usage::
 
-    python benchmarks/table_3_2.py                       # all 36 cells
-    python benchmarks/table_3_2.py --cells 60x50,24x25 --json benchmarks/results/table_3_2.json
+    python benchmarks/table_3_2.py --reference-only                  # the DOP853 reference (~20 CPU min)
+    python benchmarks/table_3_2.py --scheme magnus4 --json benchmarks/results/table_3_2.json
+    python benchmarks/table_3_2.py --scheme rk2 --json benchmarks/results/table_3_2_rk2.json
+    python benchmarks/table_3_2.py --cells 60x50,24x25               # a few cells
 
-Writes the JSON ``{"cells": [{"Ns", "fs", "error_percent", "cpu_s", "realtime_factor"}, ...], ...}``
-and, next to it, a Markdown table and a PNG plot (same stem). ``--scaling`` adds how the cost of a
-simulated second grows with the number of links (1..12) and with N_s.
+Writes the JSON ``{"scheme", "cells": [{"Ns", "fs", "error_percent", "cpu_s", "realtime_factor"}, ...],
+"reference": {...}, ...}`` and, next to it, a Markdown table and a PNG plot (same stem).
+``--scaling`` adds how the cost of a simulated second grows with the number of links (1..12) and with N_s.
 """
 
 from __future__ import annotations
@@ -115,14 +124,205 @@ def tips(model, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def cell_error(res, model, ref_t: np.ndarray, ref_tip: np.ndarray, T: float, L: float) -> float:
-    """Eq. 3.59 over the cell's own samples in [T - 1, T], in % of L."""
+REF_NS = 60
+REF_FS_OUT = 1500
+"""Hz: the reference's output grid on [T - 1, T]; a multiple of every f_s of the table (and of 500)."""
+REF_RTOL, REF_ATOL = 1e-10, 1e-12
+REF_CACHE = ROOT / "benchmarks" / "results" / "table_3_2_reference.json"
+
+
+def _covers(t_ref: np.ndarray, cells: list[tuple[int, int]], T: float) -> bool:
+    for _, fs in cells:
+        t = grid(fs, T)
+        t = t[t >= T - 1.0 - 1e-9]
+        idx = np.minimum(np.searchsorted(t_ref, t - 1e-9), t_ref.size - 1)
+        if np.any(np.abs(t_ref[idx] - t) > 1e-9):
+            return False
+    return True
+
+
+def _dop853(model, t_u: np.ndarray, U: np.ndarray, x0: np.ndarray, t_out: np.ndarray):
+    """scipy DOP853 on the model's compiled right-hand side (``TrapezoidStepper.evaluate``, the same
+    xdot the trapezoid solves; only the time stepping differs), inputs interpolated linearly."""
+    from scipy.integrate import solve_ivp
+
+    from soft_model.core.integrate import TrapezoidStepper, input_interpolator
+
+    stepper = TrapezoidStepper(model, TimeSettings())
+    u_of_t = input_interpolator(t_u, U, model.n_bellows)
+    out = np.empty(x0.size)
+    t_end = float(t_out[-1])
+    mark = [0.0]
+
+    def fun(t: float, y: np.ndarray) -> np.ndarray:
+        if t >= mark[0]:
+            print(f"reference: t = {t:5.2f} / {t_end} s", flush=True)
+            mark[0] += 0.5
+        return stepper.evaluate(t, y, u_of_t(t), out).copy()
+
+    sol = solve_ivp(fun, (float(t_out[0]), t_end), x0, method="DOP853", t_eval=t_out,
+                    rtol=REF_RTOL, atol=REF_ATOL)
+    if not sol.success:
+        raise SystemExit(f"table_3_2: reference (DOP853) failed: {sol.message}")
+    return sol
+
+
+def _model_hash() -> str:
+    """sha256 of the resolved model file (robot and effects): the cache follows parameter changes."""
+    import hashlib
+
+    from soft_model.tools.modelfile import load_model_file
+
+    text = json.dumps(load_model_file(MODEL).to_dict(), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def dop853_reference(T: float, ns: int, cache: Path, cells: list[tuple[int, int]]
+                     ) -> tuple[dict, np.ndarray, np.ndarray]:
+    """The one reference of both tables: DOP853 (rtol 1e-10, atol 1e-12) on the magnus4 sweep at N_s.
+
+    Cached in ``cache`` (JSON) and reused when T, N_s and tolerances match. Returns (summary for the
+    result JSON, output times on [T - 1, T] (K,), tip positions (K, 3) [m]).
+    """
+    key = {"method": "DOP853", "scheme": "magnus4", "Ns": ns, "rtol": REF_RTOL, "atol": REF_ATOL,
+           "T_s": T, "fs_out": REF_FS_OUT, "model": str(MODEL.relative_to(ROOT)),
+           "model_sha256": _model_hash()}
+    data = None
+    if cache.exists():
+        data = json.loads(cache.read_text())
+        if data.get("settings") != key:
+            print(f"reference: {cache} has other settings, recomputing", flush=True)
+            data = None
+    if data is None:
+        model = load_model(MODEL, SpatialSettings(ns, "magnus4"))
+        t_u, U = inputs(model.n_bellows, T)
+        x0 = model.initial_state(np.zeros(model.nq), None, U[0])
+        t_last = grid(REF_FS_OUT, T)
+        t_last = t_last[t_last >= T - 1.0 - 1e-9]
+        t_out = np.concatenate([[0.0], t_last])
+        print(f"reference: DOP853 rtol {REF_RTOL:g} on magnus4 N_s {ns}, T = {T} s (minutes) ...", flush=True)
+        cpu0 = time.process_time()
+        sol = _dop853(model, t_u, U, x0, t_out)
+        cpu = time.process_time() - cpu0
+        tip = tips(model, sol.y.T[1:, : model.nq])
+        data = {"settings": key, "cpu_s": cpu, "n_evaluations": int(sol.nfev),
+                "L_m": model.description.total_length, "t": t_last.tolist(), "tip_m": tip.tolist(),
+                "loadavg_end": [round(x, 2) for x in os.getloadavg()]}
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        cache.write_text(json.dumps(data))
+        print(f"reference: {data['n_evaluations']} evaluations, {data['cpu_s']:.0f} s CPU -> {cache}",
+              flush=True)
+    t_ref, tip = np.asarray(data["t"]), np.asarray(data["tip_m"])
+    if not _covers(t_ref, cells, T):
+        raise SystemExit(f"table_3_2: the reference's {REF_FS_OUT} Hz grid does not hold every cell's "
+                         f"samples; use f_s dividing {REF_FS_OUT}")
+    summary = {"method": "DOP853", "scheme": "magnus4", "Ns": ns, "rtol": REF_RTOL, "atol": REF_ATOL,
+               "cpu_s": data["cpu_s"], "n_evaluations": data["n_evaluations"], "L_m": data["L_m"],
+               "cache": str(cache.relative_to(ROOT)) if cache.is_relative_to(ROOT) else str(cache),
+               "t_last": t_ref.tolist(), "tip_last_mm": (tip * 1e3).tolist(), "self_error_percent": None}
+    return summary, t_ref, tip
+
+
+RICH_FS = (3000, 6000)
+"""Hz: the two trapezoid runs of the Richardson reference (multiples of REF_FS_OUT: outputs on steps)."""
+
+
+def richardson_reference(T: float, ns: int, cells: list[tuple[int, int]], check_T: float | None
+                         ) -> tuple[dict, np.ndarray, np.ndarray, float]:
+    """The one reference of both tables: Richardson extrapolation of the trapezoid (order 2 -> 4).
+
+    Two runs on the magnus4 sweep at N_s, f_s = 3000 and 6000 Hz, Newton tolerances 1e-12, output
+    on their own steps; tip_ref = (4 tip_6000 - tip_3000) / 3, a fourth-order solution that is
+    neither cell scheme (each cell is the plain second-order trapezoid at f_s <= 250 Hz, rk2 cells
+    also on another sweep). Its error estimate is |tip_ref - tip_6000|. With ``check_T`` the
+    extrapolation is also compared with scipy DOP853 (rtol 1e-10) over [0, check_T] (a full 10 s
+    DOP853 run costs ~350 CPU s: ``--ref dop853``).
+    """
+    model = load_model(MODEL, SpatialSettings(ns, "magnus4"))
+    t_u, U = inputs(model.n_bellows, T)
+    x0 = model.initial_state(np.zeros(model.nq), None, U[0])
+    t_last = grid(REF_FS_OUT, T)
+    t_last = t_last[t_last >= T - 1.0 - 1e-9]
+    t_out = np.concatenate([[0.0], t_last])
+    tipsets, cpu = [], 0.0
+    for fs in RICH_FS:
+        print(f"reference: trapezoid magnus4 N_s {ns} at {fs} Hz ...", flush=True)
+        res = simulate(model, t_u, U, x0, t_out, TimeSettings(f_s=fs, rtol=1e-12, atol=1e-12, max_newton=30))
+        cpu += res.info["cpu_s"]
+        tipsets.append(tips(model, res.q[1:]))
+    tip = (4.0 * tipsets[1] - tipsets[0]) / 3.0
+    L = model.description.total_length
+    est = float(np.mean(np.linalg.norm(tip - tipsets[1], axis=1)) / L * 100.0)
+    print(f"reference: Richardson correction of the {RICH_FS[1]} Hz run {est:.2e} % of L", flush=True)
+    summary = {"method": "richardson", "scheme": "magnus4", "Ns": ns, "fs": list(RICH_FS), "cpu_s": cpu,
+               "L_m": L, "correction_percent": est, "t_last": t_last.tolist(),
+               "tip_last_mm": (tip * 1e3).tolist(), "self_error_percent": None}
+    if check_T:
+        tc = grid(REF_FS_OUT, check_T)
+        rich = []
+        for fs in RICH_FS:
+            r = simulate(model, t_u, U, x0, tc, TimeSettings(f_s=fs, rtol=1e-12, atol=1e-12, max_newton=30))
+            rich.append(tips(model, r.q))
+        rtip = (4.0 * rich[1] - rich[0]) / 3.0
+        cpu0 = time.process_time()
+        sol = _dop853(model, t_u, U, x0, tc)
+        dtip = tips(model, sol.y.T[:, : model.nq])
+        d = np.linalg.norm(rtip - dtip, axis=1) / L * 100.0
+        summary["check"] = {"method": "DOP853", "rtol": REF_RTOL, "atol": REF_ATOL, "T_s": check_T,
+                            "cpu_s": time.process_time() - cpu0, "n_evaluations": int(sol.nfev),
+                            "mean_percent": float(d.mean()), "max_percent": float(d.max()),
+                            "plain_6000_mean_percent": float(np.mean(np.linalg.norm(
+                                rich[1] - dtip, axis=1)) / L * 100.0)}
+        print(f"reference check: Richardson vs DOP853 over [0, {check_T}] s: mean {d.mean():.2e}, "
+              f"max {d.max():.2e} % of L", flush=True)
+    return summary, t_last, tip, L
+
+
+def self_reference(text: str, cells: list[tuple[int, int]], T: float, scheme: str, check: bool
+                   ) -> tuple[dict, np.ndarray, np.ndarray, float]:
+    """The seed's choice: the scheme under test at (N_s, f_s) of ``text`` (e.g. ``500x500``)."""
+    (ref_ns, ref_fs) = parse_cells(text)[0]
+    t_ref = np.unique(np.concatenate([grid(fs, T) for _, fs in cells] + [grid(ref_fs, T)]))
+    t_ref = np.concatenate([[0.0], t_ref[t_ref >= T - 1.0 - 1e-9]])
+    print(f"reference: {scheme} trapezoid at N_s {ref_ns}, f_s {ref_fs} Hz ...", flush=True)
+    ref, ref_model = run(ref_ns, ref_fs, T, scheme, t_out=t_ref)
+    ref_tip = tips(ref_model, ref.q)
+    L = ref_model.description.total_length
+    reference = {"method": "trapezoid", "scheme": scheme, "Ns": ref_ns, "fs": ref_fs,
+                 "cpu_s": ref.info["cpu_s"],
+                 "newton_iterations": ref.info.get("newton_iterations"), "t_last": ref.t[1:].tolist(),
+                 "tip_last_mm": (ref_tip[1:] * 1e3).tolist(), "self_error_percent": None}
+    if check:
+        chk, chk_model = run(2 * ref_ns, 2 * ref_fs, T, scheme, t_out=t_ref)
+        d = np.linalg.norm(tips(chk_model, chk.q[1:]) - ref_tip[1:], axis=1)
+        reference["check"] = {"Ns": 2 * ref_ns, "fs": 2 * ref_fs, "cpu_s": chk.info["cpu_s"]}
+        reference["self_error_percent"] = float(np.mean(d) / L * 100.0)
+        print(f"reference check: {reference['self_error_percent']:.4f} % of L", flush=True)
+    return reference, ref.t[1:], ref_tip[1:], L
+
+
+def cell_tips(res, model, T: float) -> tuple[np.ndarray, np.ndarray]:
+    """The cell's own samples in the last period [T - 1, T]: times (K,) and tips (K, 3) [m]."""
     sel = res.t >= T - 1.0 - 1e-9
-    tip = tips(model, res.q[sel])
-    idx = np.searchsorted(ref_t, res.t[sel])
-    if np.any(np.abs(ref_t[np.minimum(idx, ref_t.size - 1)] - res.t[sel]) > 1e-9):
+    return res.t[sel], tips(model, res.q[sel])
+
+
+def tip_error(t: np.ndarray, tip: np.ndarray, ref_t: np.ndarray, ref_tip: np.ndarray, L: float) -> float:
+    """Eq. 3.59: mean tip distance to the reference at the cell's samples, in % of L."""
+    idx = np.minimum(np.searchsorted(ref_t, t - 1e-9), ref_t.size - 1)
+    if np.any(np.abs(ref_t[idx] - t) > 1e-9):
         raise RuntimeError("reference output times do not cover the cell's time grid")
     return float(np.mean(np.linalg.norm(tip - ref_tip[idx], axis=1)) / L * 100.0)
+
+
+def reusable_cells(path: Path | None, scheme: str, T: float) -> dict[tuple[int, int], dict]:
+    """Cells (with their tips and CPU times) of an earlier run of the same scheme, model and T."""
+    if path is None:
+        return {}
+    data = json.loads(path.read_text())
+    if data.get("scheme") != scheme or data.get("T_s") != T or data.get("model_sha256") != _model_hash():
+        raise SystemExit(f"table_3_2: --reuse {path}: other scheme, T or model, expected {scheme}, T = {T}")
+    return {(c["Ns"], c["fs"]): c for c in data["cells"] if "tip_last_m" in c}
 
 
 def scaling(scheme: str, T: float = 2.0) -> dict:
@@ -131,9 +331,11 @@ def scaling(scheme: str, T: float = 2.0) -> dict:
 
     import yaml
 
+    from soft_model.tools.modelfile import load_model_file
+
     base = yaml.safe_load(MODEL.read_text())
     link = base["robot"]["links"][0]
-    eff = base["effects"]
+    eff = load_model_file(MODEL).to_dict()["effects"]  # alpha_from resolved to one row per link
     per_link = {k: {p: [v[0]] for p, v in e.items()} if e else {} for k, e in eff.items()}
     out: dict = {"T_s": T, "fs": 50, "links": [], "ns": []}
     with tempfile.TemporaryDirectory() as tmp:
@@ -159,16 +361,42 @@ def scaling(scheme: str, T: float = 2.0) -> dict:
     return out
 
 
+GOALS = {"rk2": (((60, 50), 30.0),), "magnus4": (((60, 50), 100.0), ((24, 25), 150.0))}
+"""Real-time goals per scheme (issue 15 item 1): (N_s, f_s) -> minimum T / CPU time."""
+
+
+def describe_reference(ref: dict) -> str:
+    """One line naming the reference trajectory."""
+    if ref.get("method") == "richardson":
+        line = (f"Richardson extrapolation (4 x_6000 - x_3000) / 3 of the trapezoid at {ref['fs'][0]} and "
+                f"{ref['fs'][1]} Hz on the magnus4 sweep at N_s = {ref['Ns']} (Newton tolerance 1e-12, "
+                f"{ref['cpu_s']:.0f} s CPU; correction of the 6000 Hz run "
+                f"{ref['correction_percent']:.1e} % of L)")
+        if ref.get("check"):
+            c = ref["check"]
+            line += (f"; over [0, {c['T_s']:g}] s it differs from scipy DOP853 (rtol {c['rtol']:g}) by "
+                     f"{c['mean_percent']:.1e} % of L on average, {c['max_percent']:.1e} at most")
+        return line
+    if ref.get("method") == "DOP853":
+        return (f"scipy DOP853 (rtol {ref['rtol']:g}, atol {ref['atol']:g}) on the magnus4 sweep at "
+                f"N_s = {ref['Ns']}, {ref['n_evaluations']} evaluations, {ref['cpu_s']:.0f} s CPU, "
+                f"cached in {ref['cache']}")
+    return (f"the {ref['scheme']} trapezoid itself at N_s = {ref['Ns']}, f_s = {ref['fs']} Hz "
+            f"({ref['cpu_s']:.1f} s CPU; the seed's self-reference)")
+
+
 def write_markdown(res: dict, path: Path) -> None:
     lines = [
         "# Seed Table 3.2 benchmark (six-link arm, T = 10 s)",
         "",
         f"Command: `{res['command']}`  ",
-        f"Scheme: {res['scheme']}; reference: trapezoid at N_s = {res['reference']['Ns']}, "
-        f"f_s = {res['reference']['fs']} Hz ({res['reference']['cpu_s']:.1f} s CPU).  ",
+        f"Scheme: {res['scheme']}; reference: {describe_reference(res['reference'])}.  ",
         f"Machine: {res['machine']['cores']} cores, load average {res['machine']['loadavg_start']} at start, "
         f"{res['machine']['loadavg_end']} at end (CPU = process time, unaffected by waiting).",
         "",
+        *([f"Cells simulated and timed by the run that wrote `{res['reused_cells_from']}` "
+           "(same scheme and model); only their error is measured here.", ""]
+          if res.get("reused_cells_from") else []),
         "Each cell: error in % of L (eq. 3.59, last period) / CPU time [s] / real-time factor; "
         "the seed's MATLAB figures in brackets (error / CPU).",
         "",
@@ -198,7 +426,7 @@ def write_markdown(res: dict, path: Path) -> None:
             row.append(s)
         lines.append("| " + " | ".join(row) + " |")
     goals = res["goals"]
-    lines += ["", "Goals (issue 2, section 8):", ""]
+    lines += ["", "Goals (issue 15 item 1):", ""]
     for k, v in goals.items():
         lines.append(f"- {k}: {v}")
     if res.get("scaling"):
@@ -260,57 +488,63 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cells", default=None, help="NsxFs list, e.g. 60x50,24x25 (default: all 36)")
     ap.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "table_3_2.json")
     ap.add_argument("--scheme", default="magnus4", choices=("magnus4", "rk2"))
-    ap.add_argument("--ref", default="500x500", help="reference NsxFs (seed: 500x500)")
-    ap.add_argument("--ref-check", action="store_true", help="also run a finer reference (2x N_s, 2x f_s)")
+    ap.add_argument("--ref", default="richardson",
+                    help="richardson (default) or dop853: one reference for both schemes; or NsxFs: the "
+                         "scheme under test at those settings, the seed's self-reference (seed: 500x500)")
+    ap.add_argument("--ref-check-T", type=float, default=None,
+                    help="with --ref richardson: compare it with DOP853 over [0, this] s")
+    ap.add_argument("--ref-ns", type=int, default=REF_NS, help="N_s of the DOP853 reference's magnus4 sweep")
+    ap.add_argument("--ref-cache", type=Path, default=REF_CACHE, help="cache of the DOP853 reference (JSON)")
+    ap.add_argument("--reference-only", action="store_true", help="compute (or check) the reference and stop")
+    ap.add_argument("--reuse", type=Path, default=None,
+                    help="take the cells (tips, CPU times) of an earlier JSON of the same scheme and model, "
+                         "measure them against this run's reference")
+    ap.add_argument("--ref-check", action="store_true",
+                    help="with --ref NsxFs: also run a finer self-reference (2x N_s, 2x f_s)")
     ap.add_argument("--T", type=float, default=10.0, help="simulated time [s] (seed: 10)")
     ap.add_argument("--scaling", action="store_true", help="also cost vs links (1..12) and vs N_s")
     args = ap.parse_args(argv)
     cells = parse_cells(args.cells) if args.cells else [(ns, fs) for fs in FS_ALL for ns in NS_ALL]
-    (ref_ns, ref_fs) = parse_cells(args.ref)[0]
     T = args.T
     t0 = time.perf_counter()
     load = [round(x, 2) for x in os.getloadavg()]
 
     # compile / warm up numba and the model code outside the timings
     run(12, 50, 0.2, args.scheme)
-    # reference at the union of all cells' output times
-    t_ref = np.unique(np.concatenate([grid(fs, T) for _, fs in cells] + [grid(ref_fs, T)]))
-    t_ref = t_ref[t_ref >= T - 1.0 - 1e-9]
-    t_ref = np.concatenate([[0.0], t_ref])
-    print(f"reference: N_s {ref_ns}, f_s {ref_fs} Hz ...", flush=True)
-    ref, ref_model = run(ref_ns, ref_fs, T, args.scheme, t_out=t_ref)
-    ref_tip = tips(ref_model, ref.q)
-    L = ref_model.description.total_length
-    reference = {
-        "Ns": ref_ns,
-        "fs": ref_fs,
-        "cpu_s": ref.info["cpu_s"],
-        "newton_iterations": ref.info.get("newton_iterations"),
-        "t_last": ref.t[1:].tolist(),
-        "tip_last_mm": (ref_tip[1:] * 1e3).tolist(),
-        "self_error_percent": None,
-    }
-    if args.ref_check:
-        chk, chk_model = run(2 * ref_ns, 2 * ref_fs, T, args.scheme, t_out=t_ref)
-        d = np.linalg.norm(tips(chk_model, chk.q[1:]) - ref_tip[1:], axis=1)
-        reference["check"] = {"Ns": 2 * ref_ns, "fs": 2 * ref_fs, "cpu_s": chk.info["cpu_s"]}
-        reference["self_error_percent"] = float(np.mean(d) / L * 100.0)
-        print(f"reference check: {reference['self_error_percent']:.4f} % of L", flush=True)
+    if args.ref.lower() == "dop853":
+        reference, ref_t, ref_tip = dop853_reference(T, args.ref_ns, args.ref_cache, cells)
+        L = reference["L_m"]
+    elif args.ref.lower() == "richardson":
+        reference, ref_t, ref_tip, L = richardson_reference(T, args.ref_ns, cells, args.ref_check_T)
+    else:
+        reference, ref_t, ref_tip, L = self_reference(args.ref, cells, T, args.scheme, args.ref_check)
+    if args.reference_only:
+        print(f"reference ready: {args.ref_cache}")
+        return 0
 
     out_cells = []
+    reuse = reusable_cells(args.reuse, args.scheme, T)
     for ns, fs in cells:
-        res, model = run(ns, fs, T, args.scheme)
-        err = cell_error(res, model, ref.t, ref_tip, T, L)
-        cpu = res.info["cpu_s"]
-        c = {
-            "Ns": ns,
-            "fs": fs,
-            "error_percent": err,
-            "cpu_s": cpu,
-            "realtime_factor": T / cpu,
-            "newton_iterations": res.info.get("newton_iterations"),
-            "unconverged_steps": res.info.get("unconverged_steps"),
-        }
+        if (ns, fs) in reuse:  # simulated (and timed) by the earlier run; only the error is new
+            c = dict(reuse[(ns, fs)])
+            t_c, tip_c = np.asarray(c["t_last"]), np.asarray(c["tip_last_m"])
+            cpu = c["cpu_s"]
+        else:
+            res, model = run(ns, fs, T, args.scheme)
+            t_c, tip_c = cell_tips(res, model, T)
+            cpu = res.info["cpu_s"]
+            c = {
+                "Ns": ns,
+                "fs": fs,
+                "cpu_s": cpu,
+                "realtime_factor": T / cpu,
+                "newton_iterations": res.info.get("newton_iterations"),
+                "unconverged_steps": res.info.get("unconverged_steps"),
+                "t_last": t_c.tolist(),
+                "tip_last_m": tip_c.tolist(),
+            }
+        err = tip_error(t_c, tip_c, ref_t, ref_tip, L)
+        c["error_percent"] = err
         if (ns, fs) in SEED:
             c["seed_error_percent"], c["seed_cpu_s"] = SEED[(ns, fs)]
         out_cells.append(c)
@@ -327,7 +561,7 @@ def main(argv: list[str] | None = None) -> int:
     if seeded:
         worse = [f"{c['Ns']}x{c['fs']}" for c in seeded if c["error_percent"] > c["seed_error_percent"]]
         goals["every cell at or below the seed's error"] = "yes" if not worse else f"no: {', '.join(worse)}"
-    for (ns, fs), goal in (((60, 50), 30.0), ((24, 25), 150.0)):
+    for (ns, fs), goal in GOALS[args.scheme]:
         if (ns, fs) in by:
             rtf = by[(ns, fs)]["realtime_factor"]
             verdict = "yes" if rtf >= goal else "no"
@@ -342,6 +576,8 @@ def main(argv: list[str] | None = None) -> int:
         "L_m": L,
         "input": "125 kPa cos(pi t) on bellow 1 of link 1 (seed eq. 3.58)",
         "model": str(MODEL.relative_to(ROOT)),
+        "model_sha256": _model_hash(),
+        "reused_cells_from": None if args.reuse is None else str(args.reuse),
         "cells": out_cells,
         "reference": reference,
         "goals": goals,
