@@ -87,7 +87,7 @@ def identify(out: Path, step: int, model: Path | None, add: str | None, log: lis
         "starts_tried": fit.get("starts_tried"),
         "integrator": fit.get("integrator"),
         "warnings": fit["warnings"],
-        "identify_s": round(time.perf_counter() - t0, 1),
+        "identify_s": round(time.perf_counter() - t0, 1) if not REUSE else fit.get("elapsed_s"),
     }
 
 
@@ -142,13 +142,22 @@ def write_results(out: Path, name: str, steps: list[dict[str, Any]], t_all: floa
             f"| {s['step']} | `{s['command']}` | {', '.join(s['effects'])} | "
             f"{s['heldout_curvature_rms']:.3f} | "
             f"{s['training_cost']:.4g} | {fs} | "
-            + (f"{top['effect']} (-{100 * top['error_reduction']:.0f}%) |" if top else "none significant |")
+            + (
+                f"{top['effect']} (-{100 * top['error_reduction']:.0f}%) |"
+                if top
+                else ("none significant |" if "diagnosis" in s else "not diagnosed |")
+            )
         )
     md += [
         "",
         f"Thesis (full 40 s run): Hookean {THESIS['hookean_curvature_rms']} 1/m, hyper-elastic "
         f"{THESIS['hyperelastic_curvature_rms']} 1/m.",
-        f"Total time {result['elapsed_s']} s (`python benchmarks/real_trunk.py`).",
+        f"Total time {result['elapsed_s']} s (`python benchmarks/real_trunk.py`)"
+        + (
+            " reading steps already computed (`--reuse`); each fit's own time is its `fit.elapsed_s`."
+            if REUSE
+            else "."
+        ),
         "",
     ]
     (out / f"{name}.md").write_text("\n".join(md))
