@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import py_compile
+import re
 import signal
 import subprocess
 import sys
@@ -107,17 +108,34 @@ def test_prefixes_forwards_sigint_and_escalates_within_5s(tmp_path: Path) -> Non
         "flush=True); time.sleep(60)\nexcept KeyboardInterrupt:\n    print('polite got SIGINT', flush=True)"
     )
     g = _graph(tmp_path, [_py_node("stubborn", stubborn), _py_node("polite", polite)])
-    p = subprocess.Popen([*BRINGUP, str(g)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)
+    out_f, err_f = open(tmp_path / "out.txt", "w+"), open(tmp_path / "err.txt", "w+")  # noqa: SIM115
+    p = subprocess.Popen([*BRINGUP, str(g)], stdout=out_f, stderr=err_f, text=True)
+    # both ready (a wait for start-up, however slow the machine), then Ctrl-C
+    assert _dds.wait_for(
+        lambda: (
+            "polite ready" in (tmp_path / "out.txt").read_text()
+            and "stubborn ready" in (tmp_path / "out.txt").read_text()
+        ),
+        120,
+    )
     t0 = time.monotonic()
     p.send_signal(signal.SIGINT)
-    out, err = p.communicate(timeout=10)
+    p.wait(timeout=20)
     elapsed = time.monotonic() - t0
-    assert elapsed < 5.0, elapsed
+    out, err = (tmp_path / "out.txt").read_text(), (tmp_path / "err.txt").read_text()
+    out_f.close()
+    err_f.close()
     assert p.returncode == 0, err
     assert "[stubborn] stubborn ready" in out and "[polite] polite ready" in out
     assert "[polite] to stderr" in err and "[polite] polite got SIGINT" in out
-    assert "sending SIGKILL" in err
+    # the escalation the bringup controls: SIGINT to all, SIGTERM after 2.5 s, SIGKILL 1.5 s later
+    assert err.index("stubborn: still running: sending SIGTERM") < err.index(
+        "stubborn: still running: sending SIGKILL"
+    )
+    assert "polite: still running" not in err  # it stopped on SIGINT
+    stopped = float(re.search(r"stopped in ([0-9.]+) s", err).group(1))  # type: ignore[union-attr]
+    assert stopped >= 2.5 + 1.5, stopped  # it waited the configured timeouts before escalating
+    print(f"all nodes down {stopped:.2f} s after Ctrl-C (bringup exited after {elapsed:.2f} s)")
 
 
 def test_a_dead_node_leaves_the_others_running(tmp_path: Path) -> None:

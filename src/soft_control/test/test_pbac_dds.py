@@ -249,6 +249,7 @@ def conv_fill(msg: object, names: list[str], q: list[float], qd: list[float], t_
     conv.fill_joint_state(msg, names, np.array(q), np.array(qd), t_ns=t_ns)
 
 
+@pytest.mark.timeout(600)
 def test_pbac_gap_fault_and_trigger_reset_on_sim_time(ros_env: dict[str, str], tmp_path: Path) -> None:
     """Over DDS, sim time driven by the test (``use_sim_time``), the node in namespace /robot1:
     a short gap (0.15 s > state_timeout 0.1 s) gives zero pressure and resumes without a fault; frozen
@@ -284,8 +285,8 @@ def test_pbac_gap_fault_and_trigger_reset_on_sim_time(ros_env: dict[str, str], t
     rclpy.init()
     probe = _SimClockProbe(rclpy, ns)
     try:
-        t0 = time.monotonic()  # start-up: imports and the law's warm-up (numba cache)
-        while not probe.cmd and time.monotonic() - t0 < 120.0:
+        t0 = time.monotonic()  # start-up: imports and the law's warm-up (minutes with a cold numba cache
+        while not probe.cmd and time.monotonic() - t0 < 500.0:  # on a loaded machine: a wait, not a check)
             probe.advance(0.01, states=True)
             assert node_p.poll() is None, "pbac node exited"
         assert probe.cmd, "no command from /robot1/pbac"
