@@ -329,10 +329,33 @@ def print_residual(res: Any, model_path: str) -> None:
         print("   -> no term of the vocabulary lowers the held-out error")
 
 
+def _campaign(args: argparse.Namespace) -> int:
+    """``--campaign DIR``: every bag of DIR diagnosed alone (soft_model.tools.campaign)."""
+    from soft_model.sysid.executor import use_scheduler
+    from soft_model.tools.campaign import run_campaign, table_text, write_campaign
+    from soft_model.tools.identify_cli import _Bar
+
+    bar = _Bar("soft-diagnose --campaign", args.quiet)
+    try:
+        use_scheduler(args.scheduler)
+        cands = [c.strip() for c in args.candidates.split(",")] if args.candidates else None
+        rows = run_campaign(args.campaign, args.model, rank=not args.no_rank, candidates=cands,
+                            f_s=args.f_s, workers=args.workers, progress=bar, residual=not args.no_residual)
+    except (ValueError, OSError) as exc:
+        bar.close()
+        return _die(str(exc))
+    bar.close()
+    print(table_text(rows))
+    for path in write_campaign(rows, args.report, args.json):
+        print(f"wrote {path}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``soft-diagnose``."""
     ap = argparse.ArgumentParser(prog="soft-diagnose", description="Where and how a model fails on bags.")
-    ap.add_argument("bags", nargs="+", help="contract bags")
+    ap.add_argument("bags", nargs="*", help="contract bags")
+    ap.add_argument("--campaign", metavar="DIR", help="diagnose every bag of DIR alone: one summary table")
     ap.add_argument("--model", action="append", required=True, help="model file (repeat to compare models)")
     ap.add_argument("--json", help="write the CONTRACT section 6 JSON here")
     ap.add_argument("--report", help="write an HTML report (index.html + PNGs) into this directory")
@@ -350,6 +373,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     ap.add_argument("--scheduler", metavar="ADDRESS", help="run the candidate fits on this Dask scheduler")
     args = ap.parse_args(argv)
+    if args.campaign:
+        return _campaign(args)
+    if not args.bags:
+        ap.error("give BAG ... or --campaign DIR")
 
     from soft_model.bags import BagError
     from soft_model.tools.identify_cli import _Bar
