@@ -129,3 +129,40 @@ def test_bad_input_is_one_line(section: str, key: str, value: object, needle: st
 
 def test_load_sweeps_count() -> None:
     assert LoadSweeps().n_cases >= 40
+
+
+def test_fit_recovers_a_known_stiffening_law() -> None:
+    """Load cases made from k(x) = 30 + 20 (tanh(4 x)^2 - 1) (solved by root finding) give it back."""
+    from scipy.optimize import brentq
+
+    from soft_model.fem.fit import SweepData, fit_law
+
+    a1, a2, a3, lever, gain = 30.0, 20.0, 4.0, 1.0, 1.0e-4
+    p = np.linspace(-2.0e4, 3.0e4, 11)
+    p = p[p != 0.0]
+
+    def k(x: float) -> float:
+        return a1 + a2 * (math.tanh(a3 * x) ** 2 - 1.0)
+
+    def response(force: float) -> float:
+        return brentq(lambda s: k(s) * s * lever - force, 0.0, 10.0)
+
+    x = np.array([math.copysign(response(abs(q) * gain), q) for q in p])
+    law = fit_law(SweepData(pressure=p, strain=x, force=gain * p, lever=np.full(p.size, lever)))
+    assert (law.a_lin, law.a_nl, abs(law.a_rate)) == pytest.approx((a1, a2, a3), rel=1e-3)
+
+
+def test_cli_bad_geometry_one_line_exit_2(tmp_path: object, capsys: pytest.CaptureFixture[str]) -> None:
+    from pathlib import Path
+
+    from soft_model.tools.characterize_cli import main
+
+    geo = Path(str(tmp_path)) / "g.yaml"
+    geo.write_text(
+        "geometry: {length: 0.06, outer_radius: 0.015, chambers: 3, chamber_radius: 0.004,"
+        " chamber_offset: 0.008, cap_thickness: 0.035}\nmaterial: {youngs_modulus: 8.0e7}\n"
+    )
+    assert main(["--geometry", str(geo), "--out", str(Path(str(tmp_path)) / "m.yaml")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "geometry.cap_thickness: got 0.035" in err and "thicker" in err
+    assert not (Path(str(tmp_path)) / "m.yaml").exists()

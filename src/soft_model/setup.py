@@ -49,6 +49,7 @@ setup(
             "soft-bag = soft_model.tools.bag_cli:main",
             "soft-bringup = soft_model.tools.bringup:main",
             "soft-make-bags = soft_model.tools.make_bags:main",
+            "soft-characterize = soft_model.tools.characterize_cli:main",
             "soft-new-effect = soft_model.tools.new_effect_cli:main",
         ],
     },

@@ -16,7 +16,12 @@ POISSON_MAX = 0.49  # above this the displacement-only elements lock (no mixed f
 
 
 def _num(where: str, value: Any) -> float:
-    """A finite float or a one-line ValueError."""
+    """A finite float or a one-line ValueError (YAML 1.1 reads ``8.0e7`` as a string: accepted)."""
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            pass
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
         raise ValueError(f"{where}: got {value!r}, expected a finite number")
     return float(value)
@@ -61,9 +66,11 @@ class BodyGeometry:
         g = "geometry"
         for f in ("length", "outer_radius", "chamber_radius", "chamber_offset", "cap_thickness"):
             v = _num(f"{g}.{f}", getattr(self, f))
+            object.__setattr__(self, f, v)
             _check(f"{g}.{f}", v, v > 0.0, "> 0")
         for f in ("convolution_depth", "wall_thickness"):
             v = _num(f"{g}.{f}", getattr(self, f))
+            object.__setattr__(self, f, v)
             _check(f"{g}.{f}", v, v >= 0.0, ">= 0")
         for f in ("chambers", "convolutions"):
             v = getattr(self, f)
@@ -164,7 +171,10 @@ class Material:
         m = "material"
         if self.model not in MATERIAL_MODELS:
             raise ValueError(f"{m}.model: got {self.model!r}, expected one of {list(MATERIAL_MODELS)}")
-        e = _num(f"{m}.youngs_modulus", self.youngs_modulus)
+        object.__setattr__(self, "youngs_modulus", _num(f"{m}.youngs_modulus", self.youngs_modulus))
+        object.__setattr__(self, "density", _num(f"{m}.density", self.density))
+        object.__setattr__(self, "poisson_ratio", _num(f"{m}.poisson_ratio", self.poisson_ratio))
+        e = self.youngs_modulus
         _check(f"{m}.youngs_modulus", e, 1.0e3 <= e <= 1.0e12, "in [1e3, 1e12] Pa")
         nu = _num(f"{m}.poisson_ratio", self.poisson_ratio)
         _check(f"{m}.poisson_ratio", nu, 0.0 <= nu <= POISSON_MAX, f"in [0, {POISSON_MAX}]")
