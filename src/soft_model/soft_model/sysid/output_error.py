@@ -208,7 +208,7 @@ class OutputErrorProblem:
         self.n_eval = 0
         self._cache: tuple[bytes, list[np.ndarray]] | None = None
         # entries of theta that only change the measurement map (no re-simulation needed)
-        kinds = {n: getattr(e, "kind", "dynamics") for n, e in model_effects(model).items()}
+        kinds = {n: e.kind for n, e in model_effects(model).items()}
         meas = np.zeros(len(spec.theta0), bool)
         k = 0
         for n, sz in zip(spec.effects, spec.sizes, strict=True):

@@ -269,7 +269,7 @@ def grid_start(
             th = np.where(free_e, np.asarray(th, float), th_now)
             try:
                 m = rebuild(best, {**model_effects(best), n: e.with_theta(th)})
-                if getattr(e, "kind", "dynamics") != "measurement":
+                if e.kind != "measurement":
                     # a measurement effect does not enter the equation of motion
                     m, _ee = equation_error(m, exps, sim_q, free=free_names)
                 c, _ = cost_of(m)
