@@ -33,13 +33,13 @@ def campaign_dir(n: int) -> Path:
     return d
 
 
-def timed(directory: Path, workers: int, scheduler: str | None) -> tuple[float, list[dict]]:
+def timed(directory: Path, workers: int, scheduler: str | None, rank: bool = True) -> tuple[float, list]:
     from soft_model.sysid.executor import use_scheduler
     from soft_model.tools.campaign import run_campaign
 
     use_scheduler(scheduler)
     t0 = time.perf_counter()
-    rows = run_campaign(directory, [MODEL], workers=workers)
+    rows = run_campaign(directory, [MODEL], workers=workers, rank=rank, residual=rank)
     wall = time.perf_counter() - t0
     use_scheduler(None)
     return wall, [asdict(r) for r in rows]
@@ -50,18 +50,19 @@ def main() -> None:
     ap.add_argument("--bags", type=int, default=4)
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--out", default=str(REPO / "benchmarks" / "results"))
+    ap.add_argument("--no-rank", action="store_true", help="no candidate ranking / residual (the quick tier)")
     args = ap.parse_args()
     d = campaign_dir(args.bags)
     runs = []
     for n in args.workers:
-        wall, rows = timed(d, n, None)
+        wall, rows = timed(d, n, None, not args.no_rank)
         runs.append({"backend": "local processes", "workers": n, "wall_s": wall, "rows": rows})
         print(f"local {n}: {wall:.1f} s", flush=True)
     from distributed import LocalCluster
 
     for n in args.workers:
         with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None) as c:
-            wall, rows = timed(d, n, c.scheduler_address)
+            wall, rows = timed(d, n, c.scheduler_address, not args.no_rank)
         runs.append({"backend": "dask LocalCluster", "workers": n, "wall_s": wall, "rows": rows})
         print(f"dask {n}: {wall:.1f} s", flush=True)
     base = runs[0]["wall_s"]
@@ -77,7 +78,9 @@ def main() -> None:
         "# soft-diagnose --campaign: scaling with workers",
         "",
         f"`nice python benchmarks/bench_campaign.py --bags {args.bags} --workers "
-        f"{' '.join(map(str, args.workers))}` ({args.bags} example bags with the candidate ranking, "
+        f"{' '.join(map(str, args.workers))}{' --no-rank' if args.no_rank else ''}` "
+        f"({args.bags} example bags, "
+        f"{'no ranking' if args.no_rank else 'with the candidate ranking'}, "
         f"trunk baseline model; shared 2-core VM under other load). Same table in every run: {same}.",
         "",
         "| backend | workers | wall [s] | speed-up vs 1 local |",
