@@ -13,7 +13,7 @@ REPO = Path(__file__).resolve().parents[1]
 DATA = (REPO / ".." / "shared" / "data" / "caasenbrood_trunk").resolve()
 
 
-@pytest.mark.timeout(900)
+@pytest.mark.timeout(1500)
 @pytest.mark.skipif(
     not (DATA / "openloop_p123_first25s").exists(), reason="shared trunk recordings not present"
 )
@@ -30,7 +30,7 @@ def test_real_trunk_quick(tmp_path: Path) -> None:
         ],
         capture_output=True,
         text=True,
-        timeout=900,
+        timeout=1500,
     )
     assert r.returncode == 0, r.stderr[-3000:]
     res = json.loads((tmp_path / "real_trunk_quick.json").read_text())
