@@ -124,6 +124,8 @@ def characterize(
     solver = Solver(discretize(body, problem.mesh.order), problem.material)
     disc = solver.disc
     top = np.unique(body.mesh.facets[:, body.top_facets])
+    rest = centreline(body.points, body.tets, np.zeros_like(body.points), g.length)
+    axis = rest * np.array([0.0, 0.0, 1.0])  # the ideal rest axis at the slices' heights
     paths = load_paths(problem)
     total = sum(len(c) for _, c, _ in paths)
     done = 0
@@ -135,7 +137,8 @@ def characterize(
         for u, p, lev in zip(us, pcases, levels, strict=True):
             d = disc.vertex_displacements(u)
             fit = pcc_configuration(end_cap_pose(body.points[:, top], d[:, top], g.length), g.length)
-            line = centreline(body.points, body.tets, d, g.length)
+            # centreline displacement on the ideal axis: a coarse mesh's slice centroids sit off it
+            line = axis + centreline(body.points, body.tets, d, g.length) - rest
             cases.append(LoadCase(name, tuple(float(v) for v in p), float(lev), fit,
                                   backbone_deviation(line, fit.q, g.length)))  # fmt: skip
             done += 1
