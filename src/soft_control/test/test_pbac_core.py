@@ -196,7 +196,8 @@ def test_safety_short_gap_degrades_and_resumes() -> None:
     assert not st.ok and st.mode == "gap" and st.fault == "" and "0.104 s > 0.100 s" in st.message
     assert np.array_equal(s.filter(st, u), np.zeros(3))
     s.on_state(0.108, np.zeros(3), np.zeros(3))
-    st = s.check(0.108)
+    s.on_state(0.110, np.zeros(3), np.zeros(3))  # a second state before the next check
+    st = s.check(0.110)
     assert st.ok and st.mode == "ok" and abs(st.recovered - 0.108) < 1e-12 and "resumed" in st.message
     assert s.check(0.112).recovered == 0.0 and s.gaps == 1
 

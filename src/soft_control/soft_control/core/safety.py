@@ -70,8 +70,8 @@ class SafetyMonitor:
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
             self.dropped += 1
             return False
-        if self._in_gap and self.last_state_time is not None:
-            self._gap_len = float(t) - self.last_state_time
+        if self._in_gap and self._gap_len == 0.0 and self.last_state_time is not None:
+            self._gap_len = float(t) - self.last_state_time  # the first state after the gap ends it
         self.last_state_time = float(t)
         return True
 
