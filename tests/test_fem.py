@@ -100,6 +100,42 @@ def test_eq_3_44_recovers_exact_pcc_poses() -> None:
         assert fit.beta == pytest.approx(math.hypot(q[1], q[2]) * L * (1 + q[0]), abs=1e-8)
 
 
+def test_remark_3_5_regularization_is_the_stationary_point_of_pose_error_plus_u_star() -> None:
+    """With K > 0 the recovery minimizes 1/2 ||log(g^-1 g_FEM)||^2 + 1/2 q^T K q (seed Remark 3.5).
+
+    Checked on the objective as the remark writes it, by central differences (not through the
+    solver's stacked residual): its gradient vanishes at the result; a stiffer K pulls q towards 0;
+    K -> 0 gives back the exact configuration; a K that is not positive definite is refused.
+    """
+    from soft_model.core.lie import inv_se3, log_se3
+
+    L = 0.0644
+    q_true = np.array([0.03, 12.0, -6.0])
+    g_fem = pcc_pose(q_true, L)
+    scale = np.array([1.0, 1.0, 1.0, 1.0 / L, 1.0 / L, 1.0 / L])
+
+    def objective(q: np.ndarray, K: np.ndarray) -> float:
+        r = scale * log_se3(inv_se3(pcc_pose(q, L)) @ g_fem)
+        return 0.5 * float(r @ r) + 0.5 * float(q @ K @ q)
+
+    norms = []
+    for k in (1e-6, 1e-5, 1e-4):
+        K = np.diag([1.0, k, k])
+        q = np.array(pcc_configuration(g_fem, L, K).q)
+        h = np.array([1e-7, 1e-5, 1e-5])
+        steps = [h[i] * e for i, e in enumerate(np.eye(3))]
+        grad = np.array([(objective(q + d, K) - objective(q - d, K)) / (2 * d.max()) for d in steps])
+        # gradient relative to the size of the terms it balances (K q)
+        assert np.all(np.abs(grad) < 1e-6 * np.maximum(np.abs(K @ q), 1e-9) + 1e-12), (k, grad, K @ q)
+        norms.append(float(np.hypot(q[1], q[2])))
+    assert norms[0] > norms[1] > norms[2] and norms[0] < float(np.hypot(q_true[1], q_true[2]))
+    assert np.allclose(pcc_configuration(g_fem, L, np.diag([1e-14] * 3)).q, q_true, atol=1e-6)
+    with pytest.raises(ValueError, match="positive definite"):
+        pcc_configuration(g_fem, L, np.diag([1.0, -1.0, 1.0]))
+    with pytest.raises(ValueError, match="symmetric"):
+        pcc_configuration(g_fem, L, np.array([[1.0, 0.1, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]))
+
+
 @pytest.mark.parametrize(
     ("section", "key", "value", "needle"),
     [

@@ -116,9 +116,15 @@ def cache_key(problem: Problem, cases: np.ndarray) -> str:
 
 
 def characterize(
-    problem: Problem, cache_dir: Path | None = None, progress: Callable[[int, int], None] | None = None
+    problem: Problem,
+    cache_dir: Path | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    regularization: np.ndarray | None = None,
 ) -> Characterization:
-    """Mesh, solve every load path (or read it from the cache), recover and fit."""
+    """Mesh, solve every load path (or read it from the cache), recover and fit.
+
+    ``regularization``: Remark 3.5's K (3, 3) for the eq. 3.44 recovery (``pcc_configuration``).
+    """
     g = problem.geometry
     body = build_mesh(g, problem.mesh)
     solver = Solver(discretize(body, problem.mesh.order), problem.material)
@@ -136,7 +142,8 @@ def characterize(
         us = _cached_path(solver, problem, pcases, cache_dir)
         for u, p, lev in zip(us, pcases, levels, strict=True):
             d = disc.vertex_displacements(u)
-            fit = pcc_configuration(end_cap_pose(body.points[:, top], d[:, top], g.length), g.length)
+            g_fem = end_cap_pose(body.points[:, top], d[:, top], g.length)
+            fit = pcc_configuration(g_fem, g.length, regularization)
             # centreline displacement on the ideal axis: a coarse mesh's slice centroids sit off it
             line = axis + centreline(body.points, body.tets, d, g.length) - rest
             cases.append(LoadCase(name, tuple(float(v) for v in p), float(lev), fit,

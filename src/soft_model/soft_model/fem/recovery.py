@@ -84,12 +84,44 @@ def end_cap_pose(ref: np.ndarray, disp: np.ndarray, length: float) -> np.ndarray
     return g
 
 
-def pcc_configuration(g_fem: np.ndarray, length: float) -> PccFit:
-    """q* of eq. 3.44 for the end-cap pose g_fem (4, 4) of a body of rest length L [m]."""
+def regularization_factor(K: np.ndarray | None) -> np.ndarray | None:
+    """Upper Cholesky factor R (3, 3) of Remark 3.5's K (R^T R = K), or None without K.
+
+    Raises:
+        ValueError: K is not a symmetric positive-definite (3, 3) matrix (naming the problem).
+    """
+    if K is None:
+        return None
+    K = np.asarray(K, dtype=float)
+    if K.shape != (3, 3) or not np.all(np.isfinite(K)):
+        raise ValueError(f"regularization: got shape {K.shape}, expected a finite (3, 3) matrix K")
+    if not np.allclose(K, K.T, rtol=1e-12, atol=0.0):
+        raise ValueError("regularization: K must be symmetric (Remark 3.5: K > 0)")
+    try:
+        return np.linalg.cholesky(K).T
+    except np.linalg.LinAlgError:
+        raise ValueError(
+            f"regularization: K must be positive definite (Remark 3.5), eigenvalues {np.linalg.eigvalsh(K)}"
+        ) from None
+
+
+def pcc_configuration(g_fem: np.ndarray, length: float, regularization: np.ndarray | None = None) -> PccFit:
+    """q* of eq. 3.44 for the end-cap pose g_fem (4, 4) of a body of rest length L [m].
+
+    With ``regularization`` K (3, 3), symmetric positive definite, the regression minimizes
+    1/2 ||log(...)||^2 + U*(q), U* = 1/2 q^T K q (seed Remark 3.5: it keeps the recovery from
+    over-fitting where the PCC backbone cannot match the FEM pose, e.g. non-constant curvature);
+    K in the units of q^-2 (eps [-], kappa [1/m]). ``PccFit.residual`` stays the pose error alone.
+    """
     scale = np.array([1.0, 1.0, 1.0, 1.0 / length, 1.0 / length, 1.0 / length])
+    chol = regularization_factor(regularization)
+
+    def pose_res(q: np.ndarray) -> np.ndarray:
+        return scale * log_se3(inv_se3(pcc_pose(q, length)) @ g_fem)
 
     def res(q: np.ndarray) -> np.ndarray:
-        return scale * log_se3(inv_se3(pcc_pose(q, length)) @ g_fem)
+        r = pose_res(q)
+        return r if chol is None else np.concatenate([r, chol @ q])
 
     # start: pure bend from the tip rotation, strain from the tip height
     R = g_fem[:3, :3]
@@ -99,7 +131,8 @@ def pcc_configuration(g_fem: np.ndarray, length: float) -> PccFit:
     sol = least_squares(res, q0, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14)
     eps, kx, ky = (float(v) for v in sol.x)
     beta = math.hypot(kx, ky) * length * (1.0 + eps)
-    return PccFit(q=(eps, kx, ky), beta=beta, phi=math.atan2(ky, kx), residual=float(np.linalg.norm(sol.fun)))
+    resid = float(np.linalg.norm(pose_res(sol.x)))
+    return PccFit(q=(eps, kx, ky), beta=beta, phi=math.atan2(ky, kx), residual=resid)
 
 
 def centreline(

@@ -142,6 +142,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--json", help="load cases and fit as JSON")
     ap.add_argument("--report", help="folder for PNG figures")
     ap.add_argument("--cache", default=str(Path.home() / ".cache" / "soft_model" / "fem"), help="solve cache")
+    ap.add_argument(
+        "--regularization",
+        metavar="K_EPS,K_KX,K_KY",
+        help="seed Remark 3.5: add U* = 1/2 q^T K q, K = diag(...) > 0, to the eq. 3.44 recovery",
+    )
     args = ap.parse_args(argv)
     from soft_model.fem.characterize import characterize
     from soft_model.fem.geometry import Problem
@@ -153,6 +158,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _die(f"{args.geometry}: no such file")
     except (ValueError, yaml.YAMLError) as exc:
         return _die(f"{args.geometry}: {exc}")
+    K = None
+    if args.regularization:
+        import numpy as np
+
+        try:
+            K = np.diag([float(v) for v in args.regularization.split(",")])
+            from soft_model.fem.recovery import regularization_factor
+
+            regularization_factor(K)
+        except ValueError as exc:
+            hint = "three numbers > 0, e.g. 1e-6,1e-8,1e-8"
+            return _die(f"--regularization {args.regularization}: {exc} ({hint})")
     from tqdm import tqdm
 
     bar = tqdm(total=problem.loads.n_cases, desc="load cases", unit="case", file=sys.stderr)
@@ -161,7 +178,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         bar.update(done - bar.n)
 
     try:
-        res = characterize(problem, Path(args.cache), tick)
+        res = characterize(problem, Path(args.cache), tick, K)
     except (ValueError, RuntimeError) as exc:
         bar.close()
         return _die(f"{args.geometry}: {exc}")
