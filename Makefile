@@ -70,7 +70,7 @@ test: setup
 	echo ">>> pytest"; \
 	ROS_LOG_DIR=$$(mktemp -d /tmp/soft_ros_log.XXXXXX) \
 	timeout --kill-after=30 $(TEST_TIMEOUT) \
-		$(PY) -m pytest -ra --durations=10 $(PYTEST_ARGS) $(TEST_PATHS) || status=$$?; \
+		$(PY) -m pytest -ra --durations=10 -m "not heavy" $(PYTEST_ARGS) $(TEST_PATHS) || status=$$?; \
 	if [ $$status -ne 0 ]; then echo ">>> make test: FAILED (status $$status)"; else echo ">>> make test: OK"; fi; \
 	exit $$status
 

@@ -11,7 +11,9 @@ user to type, with the commands' defaults (their ``main`` is called with the sam
     soft-diagnose TRAIN VAL --model next.yaml --json diag2.json
 
 The whole benchmark (every effect, many seeds, the confusion table) is
-``benchmarks/bench_diagnose_generic.py``; these two cases are its CI subset (about 6 min on 2 cores).
+``benchmarks/bench_diagnose_generic.py``. The first case is its CI subset; the pair case is marked
+``heavy`` (tens of minutes on 2 cores, and it fails today: see its xfail reason), so ``make test``
+deselects it; run it with ``pytest -m heavy tests/test_diagnose_hidden.py``.
 """
 
 from __future__ import annotations
@@ -75,6 +77,7 @@ def test_nothing_hidden_nothing_significant(tmp_path: Path) -> None:
 PAIR = ("radial_asymmetry", "viscoelastic_creep")
 
 
+@pytest.mark.heavy
 @pytest.mark.timeout(5400)
 @pytest.mark.xfail(
     reason="measured at d3b4808 (seed 0): the first diagnosis names an effect of the pair first, but "

@@ -1,6 +1,6 @@
 """One recorded experiment as arrays: the type the bag reader returns and every fit consumes.
 
-``soft_model.tools.bagio.read_experiment`` fills every field of a contract bag; identification
+``soft_model.bags.read_experiment`` fills every field of a contract bag; identification
 and diagnosis use the pressures, the configuration and the tip, and make new experiments from
 parts of one (:meth:`Experiment.window`, :func:`split_in_time`) or from simulations.
 
