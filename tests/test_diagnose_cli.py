@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -128,7 +129,8 @@ def test_unreadable_and_truncated_bag(small: dict[str, Path]) -> None:
     junk.write_bytes(b"this is not a bag" * 10)
     r = _run("soft_model.tools.diagnose_cli", str(junk), "--model", str(small["model"]), "--no-rank")
     assert r.returncode != 0 and len(r.stderr.strip().splitlines()) == 1, r.stderr
-    # a bag cut short: either read up to the cut (exit 0) or refused with one line
+    # a bag cut short: the reader says where it is cut and how much it read; the analysis runs on
+    # what was read (exit 0) or, when nothing before the cut survives, refuses with one line
     cut = small["dir"] / "cut"
     shutil.copytree(small["bag"], cut)
     mcap = next(cut.glob("*.mcap"))
@@ -139,7 +141,12 @@ def test_unreadable_and_truncated_bag(small: dict[str, Path]) -> None:
     lines = r.stderr.strip().splitlines()
     errors = [ln for ln in lines if ln.startswith("soft-diagnose:")]
     assert all(ln.startswith(("warning:", "soft-diagnose:")) for ln in lines), r.stderr
-    assert (r.returncode == 0 and not errors) or len(errors) == 1, r.stderr
+    cut_at = [m for ln in lines if (m := re.search(r"bag cut at [\d.]+ s of [\d.]+ s: (\d+) % of its", ln))]
+    assert len(cut_at) == 1, r.stderr
+    if int(cut_at[0].group(1)) == 0:
+        assert r.returncode != 0 and len(errors) == 1, r.stderr
+    else:
+        assert r.returncode == 0 and not errors, r.stderr
     r = _run("soft_model.tools.diagnose_cli", str(small["dir"] / "nothing"), "--model", str(small["model"]))
     _one_line_fail(r, "nothing")
 
