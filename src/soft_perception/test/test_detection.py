@@ -155,3 +155,24 @@ def test_motion_blur_smears_the_robot_only_and_the_marker_is_still_found() -> No
     assert det is not None
     err = to_base(t_cb, det.p_cam) - marker_position(CHAIN, q, blurred.scene.marker_offset)
     assert np.linalg.norm(err) < 1.0e-3
+
+
+def test_pose_average_of_symmetric_perturbations_is_the_centre() -> None:
+    """Rotations R0 exp(+w) and R0 exp(-w) about the same axis average to R0 (chordal mean, by symmetry),
+    translations to their arithmetic mean; a single pose is returned as it is."""
+    from scipy.spatial.transform import Rotation
+
+    from soft_perception.core.aruco import _average_poses
+
+    r0 = Rotation.from_rotvec([0.3, -1.1, 0.7])
+    poses = []
+    for w in ([0.2, 0.0, 0.0], [0.0, 0.15, 0.05], [0.05, -0.1, 0.3]):
+        for sgn in (1.0, -1.0):
+            t = np.eye(4)
+            t[:3, :3] = (r0 * Rotation.from_rotvec(sgn * np.array(w))).as_matrix()
+            t[:3, 3] = [0.1 * sgn, 0.2, -0.3 + 0.05 * sgn]
+            poses.append(t)
+    mean = _average_poses(poses)
+    assert np.allclose(mean[:3, :3], r0.as_matrix(), atol=1e-12)
+    assert np.allclose(mean[:3, 3], [0.0, 0.2, -0.3], atol=1e-15)
+    assert np.allclose(_average_poses(poses[:1]), poses[0], atol=1e-12)

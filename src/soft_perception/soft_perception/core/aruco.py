@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from .camera import CameraIntrinsics, check_color, invert
 
@@ -225,9 +226,8 @@ class ArucoDetector:
             a = np.vstack([a, a[0] + np.array([lift, 0.0, 0.0])])
             b = np.vstack([b, b[0] + lift * r_pnp[:, 0]])
         ma, mb = a.mean(axis=0), b.mean(axis=0)
-        u, _, vt = np.linalg.svd((b - mb).T @ (a - ma))
-        s = np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))])
-        r = u @ s @ vt
+        # least-squares rotation with b - mb = r (a - ma) (Kabsch), scipy's implementation
+        r = Rotation.align_vectors(b - mb, a - ma)[0].as_matrix()
         out = np.eye(4)
         out[:3, :3] = r
         out[:3, 3] = mb - r @ ma
@@ -235,15 +235,11 @@ class ArucoDetector:
 
 
 def _average_poses(poses: list[np.ndarray]) -> np.ndarray:
-    """Mean of rigid transforms: arithmetic mean of translations, chordal (SVD) mean of rotations."""
+    """Mean of rigid transforms (4, 4): arithmetic mean of translations, chordal mean of rotations
+    (``scipy.spatial.transform.Rotation.mean``)."""
     t = np.eye(4)
     t[:3, 3] = np.mean([p[:3, 3] for p in poses], axis=0)
-    u, _, vt = np.linalg.svd(np.sum([p[:3, :3] for p in poses], axis=0))
-    r = u @ vt
-    if np.linalg.det(r) < 0:
-        u[:, -1] *= -1
-        r = u @ vt
-    t[:3, :3] = r
+    t[:3, :3] = Rotation.from_matrix(np.array([p[:3, :3] for p in poses])).mean().as_matrix()
     return t
 
 
