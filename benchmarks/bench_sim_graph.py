@@ -120,6 +120,9 @@ def run(duration: float, rate: float, state_timeout: float, kappa_amp: float, us
         "pbac": [str(bindir / "pbac"), "--ros-args", "--params-file", str(cfg / "pbac.yaml"),
                  "-p", f"model_file:={ctrl_file}", "-p", "reference:=circle_3_61", "-p", f"rate_hz:={rate}",
                  "-p", f"state_timeout:={state_timeout}", "-p", f"kappa_amp:={kappa_amp}",
+                 # a gap beyond state_timeout degrades (zero pressure, then resume); one beyond
+                 # latch_after latches: keep the node's 10x ratio of its defaults (0.1 s / 1 s)
+                 "-p", f"latch_after:={max(1.0, 10.0 * state_timeout)}",
                  "-p", "rt_priority:=30"],
     }
     if setpoint is not None:
