@@ -26,8 +26,8 @@ import numpy as np
 from soft_drivers.core import mpu6050 as mpu
 from soft_drivers.core import serial_protocol as sp
 from soft_drivers.core.calibration import LinearMap
+from soft_drivers.core.chips import ADS1115_DATA_RATES, ADS1115_PGA_FSR_V, MCP4728_INTERNAL_VREF_V
 from soft_drivers.core.i2c import FakeSMBus, RegisterFileDevice
-from soft_drivers.core.regulators import ADS1115_DATA_RATES, ADS1115_PGA_FSR_V, MCP4728_INTERNAL_VREF_V
 
 Clock = Callable[[], float]
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from soft_drivers.core import serial_protocol as sp
 from soft_drivers.core.calibration import RegulatorCalibration
+from soft_drivers.core.chips import ADS1115_DATA_RATES, ADS1115_PGA_FSR_V, MCP4728_INTERNAL_VREF_V
 from soft_drivers.core.i2c import SMBusLike, open_smbus
 
 BACKENDS = ("i2c", "serial", "fake")
@@ -58,7 +59,6 @@ MCP4728_CMD_SINGLE_WRITE = 0x58  # one channel, input register and EEPROM
 MCP4728_CMD_WRITE_VREF = 0x80  # 1 0 0 X VA VB VC VD
 MCP4728_CMD_WRITE_GAIN = 0xC0  # 1 1 0 X GA GB GC GD
 MCP4728_CMD_WRITE_POWER_DOWN = 0xA0  # 1 0 1 X PD1A PD0A PD1B PD0B, PD1C PD0C PD1D PD0D 0 0 0 0
-MCP4728_INTERNAL_VREF_V = 2.048
 
 
 @dataclass(frozen=True)
@@ -185,8 +185,6 @@ ADS1115_REG_HI_THRESH = 0x03
 ADS1115_OS = 0x8000  # write: start a single conversion; read: 1 = idle (conversion done)
 ADS1115_MODE_SINGLE = 0x0100
 ADS1115_COMP_QUE_DISABLE = 0x0003
-ADS1115_PGA_FSR_V = {6.144: 0, 4.096: 1, 2.048: 2, 1.024: 3, 0.512: 4, 0.256: 5}
-ADS1115_DATA_RATES = {8: 0, 16: 1, 32: 2, 64: 3, 128: 4, 250: 5, 475: 6, 860: 7}
 
 
 def ads1115_config_word(
